@@ -1,0 +1,35 @@
+# pam-ftc: derivation, code generation and verification of the paper's controller.
+# Every target bootstraps .venv from pyproject.toml on first use; nobody runs pip by hand.
+
+PYTHON3 ?= python3
+VENV    := .venv
+PY      := $(VENV)/bin/python
+STAMP   := $(VENV)/.installed
+PARAMS  ?= params/paper.toml
+
+.PHONY: all verify test clean distclean help
+
+all: verify  ## the main job: verify the paper (later: regenerate, simulate)
+
+help:  ## list the targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
+
+$(STAMP): pyproject.toml
+	@$(PYTHON3) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "error: Python >= 3.11 is needed (found " + sys.version.split()[0] + ")")'
+	@echo "bootstrapping $(VENV) from pyproject.toml (first run only)"
+	$(PYTHON3) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test]'
+	@touch $@
+
+verify: $(STAMP)  ## derive and check every claim of the paper; write generated/derivation/
+	$(PY) -m derivation --params $(PARAMS)
+
+test: $(STAMP)  ## run the test suite
+	$(PY) -m pytest -q
+
+clean:  ## remove build outputs and caches (keeps .venv)
+	rm -rf build .pytest_cache *.egg-info
+	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
+
+distclean: clean  ## also remove the virtual environment
+	rm -rf $(VENV)

@@ -1,0 +1,54 @@
+"""`python -m derivation` (= make verify): run every check of the paper and write the report."""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections import Counter
+from pathlib import Path
+
+from .checks import Context, run_all
+from .params import DEFAULT_PARAMS, ParamsError, load_params
+from .report import report_json, report_md, write_atomic
+from .scenario import ControlDirectionError, scenario_values
+
+DEFAULT_OUT = Path(__file__).resolve().parent.parent / "generated" / "derivation"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m derivation",
+        description="Derive the paper's model and proof with SymPy, check every printed claim, and write "
+                    "report.md and report.json. Exit 0: every check ran (errata included); 1: a check "
+                    "could not be evaluated; 2: the params file is invalid or the design does not apply.")
+    ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: %(default)s)")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory (default: %(default)s)")
+    ap.add_argument("-q", "--quiet", action="store_true", help="print only the summary line")
+    args = ap.parse_args(argv)
+    try:
+        params = load_params(args.params)
+        ctx = Context(params, scenario_values(params))
+    except (ParamsError, ControlDirectionError) as exc:
+        print(f"error: {exc}; nothing written", file=sys.stderr)
+        return 2
+    outcome = run_all(ctx)
+    if not args.quiet:
+        print(f"{'equation':<11} {'status':<10} claim")
+        for c in outcome.checks:
+            claim = c.claim if len(c.claim) <= 90 else c.claim[:87] + "..."
+            print(f"{c.equation:<11} {c.status:<10} {claim}")
+    if outcome.failures:
+        for name, err in outcome.failures:
+            print(f"error: check {name} could not be evaluated: {err}", file=sys.stderr)
+        print("error: report not written", file=sys.stderr)
+        return 1
+    write_atomic({args.out / "report.md": report_md(ctx, outcome.checks),
+                  args.out / "report.json": report_json(ctx, outcome.checks)})
+    counts = Counter(c.status for c in outcome.checks)
+    print(f"{len(outcome.checks)} checks: {counts['verified']} verified, {counts['erratum']} errata, "
+          f"{counts['assumption']} assumptions -> {os.path.relpath(args.out)}/report.md, report.json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,114 @@
+"""Checks of Section 5: the scenario's consistency, its assumptions and its physical plausibility."""
+from __future__ import annotations
+
+import numpy as np
+import sympy as sp
+
+from . import symbols as S
+from .checks import Check, Context, check, compare, tex
+from .control_law import control_law
+from .model import eq2_3_valve_voltages, eq4_contraction_ratios
+from .scenario import physical_subs, rho_of_t
+
+# A contraction ratio is a fraction of the rest length: 0 <= eps < 1 is the hard limit of the
+# model; real PAMs reach 0.25-0.35 at most (typical datasheet figure, stated as context).
+EPS_HARD = (0.0, 1.0)
+
+
+@check
+def section5_scenario(ctx: Context):
+    """Section 5: reference derivative, fault bound, and the printed typos."""
+    amp, om = sp.symbols("A omega", positive=True)
+    x1d = amp * sp.cos(om * S.t)
+    yield compare("Section 5", "x_{2,d}(0) = -0.4 pi sin(0.4 pi t)", -amp * om * sp.sin(om * S.t),
+                  sp.diff(x1d, S.t), lhs=r"x_{2,d}(t)",
+                  ok="x2d = d/dt cos(0.4 pi t) holds; the printed argument '(0)' must read '(t)' (erratum below)",
+                  bad="x2d is not the derivative of x1d")
+    yield Check("Section 5", "x_{2,d}(0) = -0.4 pi sin(0.4 pi t)", "erratum",
+                "the left side is evaluated at 0 but the right side depends on t", r"x_{2,d}(0)", r"x_{2,d}(t)",
+                corrected=r"x_{2,d}(t) = -0.4\pi\sin(0.4\pi t)")
+    yield Check("Section 5", "the disturbance is 'd_v = 0.5 sin(x1) x2 + 0.1 sgn(x1 x2)'", "erratum",
+                "d_v is not defined; the simulated plant is (7), whose disturbance is d_s", "d_v", "d_s",
+                corrected=r"d_s = 0.5\sin(x_1)x_2 + 0.1\,\mathrm{sgn}(x_1x_2)")
+    yield Check("Section 5", "'the control algorithm (17)-(19) is adopted'", "erratum",
+                "(17) is an inequality; the controller is (18)-(20) with the adaptive laws (21)-(22)",
+                "(17)-(19)", "(18)-(22)", corrected="(18)-(22)")
+    f = ctx.params.fault
+    t = np.linspace(0.0, 200.0, 200_001)
+    rho = f.rho_inf + f.rho_amp * np.exp(-f.rho_rate * t)
+    ok = bool(np.all(rho >= f.rho_min))
+    yield Check("Section 5", "rho = 0.6 + 0.4 e^{-0.5 t} satisfies rho >= rho_min > 0", "verified" if ok else "erratum",
+                f"rho decreases from {rho_of_t(ctx.params, 0.0):.6g} to its infimum {f.rho_inf:.6g} (not attained); "
+                f"rho_min = {f.rho_min:.6g} and beta = sup(rho - rho_min)/rho_min = {ctx.values.beta:.6g}",
+                r"\rho \geq \rho_{\min} > 0", rf"\rho_{{\min}} = {f.rho_min:.6g}", corrected="" if ok else "fails")
+    yield Check("Section 5", "J = 10 Kg.cm", "erratum",
+                "kg*cm is not a unit of inertia (mass x length^2); read as 10 kg*cm^2 in the printed unit set "
+                "(lengths in cm), see params/paper.toml", r"J = 10\ \mathrm{kg\,cm}", r"J = 10\ \mathrm{kg\,cm^2}",
+                corrected=r"J = 10\ \mathrm{kg\,cm^2}")
+
+
+@check
+def section5_assumptions(ctx: Context):
+    """Section 5: every value the paper leaves out, as an explicit assumption (see params/paper.toml)."""
+    p = ctx.params
+    rows = [
+        ("eps0", rf"\varepsilon_0 = {p.physical.eps0:.6g}", "initial contraction ratio, not printed"),
+        ("c4", rf"c_4 = {p.physical.c4:.6g}", "force offset, not printed; cancels in the net moment"),
+        ("ts", rf"t_s = {p.simulation.ts:.6g}\ \mathrm{{s}}", "sample period of the firmware step"),
+        ("horizon", rf"t_f = {p.simulation.horizon:.6g}\ \mathrm{{s}}", "simulated horizon; the figures' axis is not printed"),
+        ("p_hat(0)", r"\hat p(0) = " + tex(sp.Matrix(p.initial.p_hat).T), "initial estimate, not printed"),
+        ("G_hat(0)", r"\hat{\mathcal{G}}(0) = " + tex(sp.Matrix(p.initial.g_hat).T), "initial estimate, not printed"),
+        ("phi", rf"\phi = {ctx.values.phi:.6g}", f"one uniform draw in [{p.fault.phi_min:.6g}, {p.fault.phi_max:.6g}] "
+                f"(seed {p.fault.phi_seed}), held constant; the paper does not say whether phi is redrawn"),
+    ]
+    for key, derived, why in rows:
+        yield Check("Section 5", f"{key} (not printed)", "assumption", why, "", derived)
+
+
+@check
+def section5_plausibility(ctx: Context):
+    """Section 5: contraction ratios and valve voltages along the reference and at t = 0."""
+    prm, val = ctx.params, ctx.values
+    ph, ref = prm.physical, prm.reference
+    sub = physical_subs(prm)
+    eps1, eps2 = (sp.lambdify(S.theta, e.subs(sub)) for e in eq4_contraction_ratios())
+    theta_max = ph.l0 / (2 * ph.r)   # eps1 - eps2 = 2 r theta/l0 <= 1 for both in [0, 1]
+    for label, theta in (("along the reference |theta| <= A", ref.amplitude), ("at x1(0)", prm.initial.x1)):
+        lo, hi = sorted((eps1(-abs(theta)), eps1(abs(theta))))
+        inside = EPS_HARD[0] <= lo and hi < EPS_HARD[1]
+        yield Check("Section 5", f"contraction ratios eps1, eps2 stay in [0, 1) {label}",
+                    "verified" if inside else "erratum",
+                    f"theta = +/-{abs(theta):.6g} rad gives eps in [{lo:.6g}, {hi:.6g}] (eps0 = {ph.eps0:.6g}); "
+                    f"both fit in [0, 1) iff r|theta|/l0 <= eps0 < 1 - r|theta|/l0, so for no eps0 unless "
+                    f"|theta| <= l0/(2r) = {theta_max:.6g} rad",
+                    rf"|\theta| = {abs(theta):.6g}", rf"\varepsilon \in [{lo:.4g}, {hi:.4g}]",
+                    corrected="" if inside else rf"|\theta| \leq l_0/(2r) = {theta_max:.6g}\ \mathrm{{rad}}")
+    # valve voltages: pressures are >= 0 only if u_l, u_r >= 0, i.e. |u| <= u0/c_u
+    u_max = ph.u0 / ph.c_u
+    tt = np.linspace(0.0, 2.0 / max(ref.omega_over_pi, 1e-12), 20_001)
+    xd, xd_dot = ref.amplitude * np.cos(ref.omega * tt), -ref.amplitude * ref.omega * np.sin(ref.omega * tt)
+    xd_ddot = -ref.omega**2 * xd
+    d_s = prm.disturbance.a_sin * np.sin(xd) * xd_dot + prm.disturbance.a_sgn * np.sign(xd * xd_dot)
+    u_ff = (xd_ddot - val.omega1 * xd - d_s) / val.omega2          # (7) on the reference, rho v + phi = u
+    ok_ff = bool(np.max(np.abs(u_ff)) <= u_max)
+    yield Check("Section 5", "the valves can follow the reference: u_l, u_r >= 0 (non-negative pressure)",
+                "verified" if ok_ff else "erratum",
+                f"tracking y_d exactly needs u = (x2d' - omega1 x1d - d_s)/omega2 up to {float(np.max(np.abs(u_ff))):.4g} V; "
+                f"u_l = u0 + c_u u >= 0 and u_r = u0 - c_u u >= 0 allow |u| <= u0/c_u = {u_max:.4g} V",
+                r"u_l, u_r \geq 0", rf"\max|u_{{ff}}| = {float(np.max(np.abs(u_ff))):.4g}\ \mathrm{{V}}",
+                corrected="" if ok_ff else rf"|u| \leq u_0/c_u = {u_max:.4g}\ \mathrm{{V}}")
+    law = control_law(prm.controller.regressor)
+    g = prm.gains
+    inputs = {S.x1: prm.initial.x1, S.x2: prm.initial.x2, S.x1d: ref.amplitude, S.x2d: 0.0,
+              S.x2d_dot: -ref.amplitude * ref.omega**2, S.lambda_s: g.lambda_s, S.gamma0: g.gamma0,
+              S.eps_v: g.eps_v, **dict(zip(S.p_hat, prm.initial.p_hat)), **dict(zip(S.g_hat, prm.initial.g_hat))}
+    v0 = float(law.v.subs(inputs))
+    u0_val = rho_of_t(prm, 0.0) * v0 + val.phi
+    u_l, u_r = (float(e.subs(sub).subs(S.u, u0_val)) for e in eq2_3_valve_voltages())
+    ok0 = min(u_l, u_r) >= 0
+    yield Check("Section 5", "the valve voltages at t = 0 are physical (u_l, u_r >= 0)", "verified" if ok0 else "erratum",
+                f"s(0) = {float(law.s.subs(inputs)):.6g}, v(0) = {v0:.6g}, u(0) = rho(0) v(0) + phi = {u0_val:.6g}, "
+                f"so u_l = {u_l:.6g} V, u_r = {u_r:.6g} V; the paper's Section 5 is a simulation of the "
+                "linear model (7), not of a realizable PAM joint",
+                r"u_l(0), u_r(0)", rf"u_l(0) = {u_l:.4g},\ u_r(0) = {u_r:.4g}",
+                corrected="" if ok0 else r"\text{saturate } |u| \leq u_0/c_u \text{ or start near } y_d(0)")

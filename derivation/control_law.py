@@ -1,0 +1,120 @@
+"""Eqs (8)-(9) and (18)-(22): tracking errors, filtered error, control law and adaptive laws.
+
+These SymPy expressions are the single source of the controller's math: codegen/ translates them
+to CasADi and never retypes them. Inputs are the measured state (x1, x2), the reference
+(x1d, x2d, x2d_dot), the estimates p_hat (3) and G_hat (4); gains are Table 1's symbols.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from . import symbols as S
+from .model import eq7_state_space
+
+REGRESSORS = ("paper", "reference")
+
+
+def eq8_errors() -> tuple[sp.Expr, sp.Expr]:
+    """Eq (8): e1 = x1 - x_{1,d}, e2 = x2 - x_{2,d}."""
+    return S.x1 - S.x1d, S.x2 - S.x2d
+
+
+def eq8_error_dynamics() -> tuple[sp.Expr, sp.Expr]:
+    """Eq (8): (e1_dot, e2_dot) from the state space (7)."""
+    x1_dot, x2_dot = eq7_state_space()
+    return x1_dot - S.x2d, x2_dot - S.x2d_dot
+
+
+def eq9_filtered_error() -> sp.Expr:
+    """Eq (9): s = lambda_s*e1 + e2."""
+    e1, e2 = eq8_errors()
+    return S.lambda_s * e1 + e2
+
+
+def eq9_s_dot() -> sp.Expr:
+    """Eq (9): s_dot = lambda_s*e2 + e2_dot, written in e2 and the plant terms of (8)."""
+    e1_dot, e2_dot = eq8_error_dynamics()
+    return sp.expand(sp.expand(S.lambda_s * e1_dot + e2_dot).subs(S.x2, S.e2 + S.x2d))
+
+
+def eq13_regressor(kind: str = "paper") -> sp.Matrix:
+    """Eq (13): phi = [e2, x1, 1] as printed ('paper') or [e2, x1, x2d_dot] ('reference').
+
+    The 'reference' regressor moves the reference acceleration into phi, so that the unknown
+    vector p = [lambda_s/eta, omega1/eta, -1/eta] is constant, as the proof's step (27) needs.
+    """
+    e2 = eq8_errors()[1]
+    if kind == "paper":
+        return sp.Matrix([e2, S.x1, 1])
+    if kind == "reference":
+        return sp.Matrix([e2, S.x1, S.x2d_dot])
+    raise ValueError(f"regressor must be one of {REGRESSORS}, got {kind!r}")
+
+
+def x_norm() -> sp.Expr:
+    """||x||, the Euclidean norm of the state (x1, x2), used in (14) and w."""
+    return sp.sqrt(S.x1**2 + S.x2**2)
+
+
+def eq17_w(v_a: sp.Expr) -> sp.Matrix:
+    """Eq (17): w(x, v_a) = [1, ||x||, ||x||^2, |v_a|]."""
+    n = x_norm()
+    return sp.Matrix([1, n, S.x1**2 + S.x2**2, sp.Abs(v_a)])
+
+
+def eq19_v_a(phi: sp.Matrix) -> sp.Expr:
+    """Eq (19): v_a = -p_hat^T phi."""
+    return -(S.p_hat.T * phi)[0]
+
+
+def eq20_v_r(s: sp.Expr, g_w: sp.Expr, robust: str = "tanh") -> sp.Expr:
+    """Eq (20): v_r = -G_hat^T w * tanh(s*G_hat^T w/eps_v); robust='tan' is the printed (erroneous) form."""
+    f = {"tanh": sp.tanh, "tan": sp.tan}[robust]
+    return -g_w * f(s * g_w / S.eps_v)
+
+
+def eq18_v(s: sp.Expr, v_a: sp.Expr, v_r: sp.Expr) -> sp.Expr:
+    """Eq (18): v = -gamma0*s + v_a + v_r."""
+    return -S.gamma0 * s + v_a + v_r
+
+
+def eq21_p_hat_dot(s: sp.Expr, phi: sp.Matrix) -> sp.Matrix:
+    """Eq (21): p_hat_dot = gamma1*s*phi - h1*gamma1*p_hat."""
+    return S.gamma1 * s * phi - S.h1 * S.gamma1 * S.p_hat
+
+
+def eq22_g_hat_dot(s: sp.Expr, w: sp.Matrix) -> sp.Matrix:
+    """Eq (22): G_hat_dot = gamma2*|s|*w - h2*gamma2*G_hat."""
+    return S.gamma2 * sp.Abs(s) * w - S.h2 * S.gamma2 * S.g_hat
+
+
+@dataclass(frozen=True)
+class ControlLaw:
+    """The controller (18)-(22) as SymPy expressions of (x1, x2, x1d, x2d, x2d_dot, p_hat, G_hat)."""
+    regressor: str
+    e1: sp.Expr
+    e2: sp.Expr
+    s: sp.Expr
+    phi: sp.Matrix
+    v_a: sp.Expr
+    w: sp.Matrix
+    g_w: sp.Expr        # G_hat^T w
+    v_r: sp.Expr
+    v: sp.Expr
+    p_hat_dot: sp.Matrix
+    g_hat_dot: sp.Matrix
+
+
+def control_law(regressor: str = "paper", robust: str = "tanh") -> ControlLaw:
+    """Assemble eqs (8), (9), (18)-(22) for one regressor variant."""
+    e1, e2 = eq8_errors()
+    s = eq9_filtered_error()
+    phi = eq13_regressor(regressor)
+    v_a = eq19_v_a(phi)
+    w = eq17_w(v_a)
+    g_w = (S.g_hat.T * w)[0]
+    v_r = eq20_v_r(s, g_w, robust)
+    return ControlLaw(regressor, e1, e2, s, phi, v_a, w, g_w, v_r, eq18_v(s, v_a, v_r),
+                      eq21_p_hat_dot(s, phi), eq22_g_hat_dot(s, w))

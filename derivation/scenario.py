@@ -1,0 +1,111 @@
+"""Numbers of one scenario (a params file): eq (5) coefficients, eta, the bound (14), mu1, mu2, (23).
+
+Everything here is evaluated from the derived SymPy expressions with the file's values; nothing is
+typed twice. The Section 5 quantities (lambda0, lambda1, lambda2, beta) are derived from the
+disturbance and fault models of the params file, for both regressors.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from . import symbols as S
+from .lyapunov import eq31_mu, lemma1_kappa, KAPPA_PRINTED
+from .model import eq5_linearize, eq5_printed
+from .params import Params
+
+
+class ControlDirectionError(ValueError):
+    """eta = rho_min*omega2 <= 0: the design of Section 3 (V1 = s^2/(2 eta)) does not apply."""
+
+
+def physical_subs(params: Params) -> dict[sp.Symbol, float]:
+    """Table 1 symbols -> the params file's values (k0 := c0, the reading that reproduces omega1)."""
+    ph = params.physical
+    return {S.c0: ph.c0, S.c1: ph.c1, S.c2: ph.c2, S.c3: ph.c3, S.c4: ph.c4, S.c_u: ph.c_u,
+            S.b_v: ph.b_v, S.J: ph.J, S.r: ph.r, S.u0: ph.u0, S.l0: ph.l0, S.eps0: ph.eps0,
+            S.k0: ph.c0}
+
+
+def phi_value(params: Params) -> float:
+    """The additive fault phi of eq (6): one uniform draw in [phi_min, phi_max] (phi_mode 'constant')."""
+    f = params.fault
+    return float(np.random.default_rng(f.phi_seed).uniform(f.phi_min, f.phi_max))
+
+
+def rho_of_t(params: Params, t: float) -> float:
+    """Section 5: rho(t) = rho_inf + rho_amp*exp(-rho_rate*t)."""
+    f = params.fault
+    return f.rho_inf + f.rho_amp * math.exp(-f.rho_rate * t)
+
+
+@dataclass(frozen=True)
+class Bound:
+    """Theorem 1 for one regressor: the true p and G of this scenario, mu1, mu2 and the bound (23)."""
+    p: tuple[float, ...]
+    G: tuple[float, float, float, float]   # lambda0, lambda1, lambda2, beta
+    mu1: float
+    mu2: float
+    mu2_printed: float                     # with the paper's h2*|G|^2 and kappa = 0.2785
+    s_bound: float                         # sqrt(2 eta mu2/mu1), derived mu2
+    s_bound_printed: float                 # sqrt(2 eta mu2_printed/mu1)
+
+
+@dataclass(frozen=True)
+class ScenarioValues:
+    omega1: float
+    omega2: float
+    omega2_printed: float
+    eta: float
+    kappa: float
+    beta: float
+    phi: float
+    bounds: dict[str, Bound]   # 'reference' and 'paper'
+
+
+def eq14_lambdas(params: Params, eta: float, regressor: str) -> tuple[float, float, float]:
+    """Eq (14) for Section 5: |phi/rho_min + d_s/eta| <= lambda0 + lambda1 ||x|| + lambda2 ||x||^2.
+
+    |phi| <= max(|phi_min|, |phi_max|) and |a_sin sin(x1) x2 + a_sgn sgn(x1 x2)| <= |a_sin| ||x|| + |a_sgn|.
+    For the paper's regressor phi = [e2, x1, 1] the true p is [lambda_s/eta, omega1/eta, 0] and the
+    reference acceleration -x2d_dot/eta (|x2d_dot| <= A omega^2) is lumped into lambda0 instead.
+    """
+    f, dist, ref = params.fault, params.disturbance, params.reference
+    phi_abs = max(abs(f.phi_min), abs(f.phi_max))
+    lam0 = phi_abs / f.rho_min + abs(dist.a_sgn) / eta
+    if regressor == "paper":
+        lam0 += abs(ref.amplitude) * ref.omega**2 / eta
+    return lam0, abs(dist.a_sin) / eta, 0.0
+
+
+def scenario_values(params: Params) -> ScenarioValues:
+    """Evaluate the derived model and Theorem 1 for a params file; raise ControlDirectionError if eta <= 0."""
+    lin = eq5_linearize()
+    sub = physical_subs(params)
+    omega1 = float(lin.omega1.subs(sub))
+    omega2 = float(lin.omega2.subs(sub))
+    omega2_printed = float(eq5_printed()["omega2"].subs(sub))
+    f, g = params.fault, params.gains
+    eta = f.rho_min * omega2
+    if not eta > 0:
+        raise ControlDirectionError(
+            f"eta = rho_min*omega2 = {f.rho_min}*{omega2:.6g} = {eta:.6g} is not > 0: the control "
+            "direction is wrong or zero, and the design of Section 3 does not apply to these parameters")
+    kappa = float(lemma1_kappa())
+    beta = (max(f.rho_inf, f.rho_inf + f.rho_amp) - f.rho_min) / f.rho_min
+    bounds = {}
+    for regressor in ("reference", "paper"):
+        lam = eq14_lambdas(params, eta, regressor)
+        p3 = -1.0 / eta if regressor == "reference" else 0.0
+        p = (g.lambda_s / eta, omega1 / eta, p3)
+        G = (*lam, beta)
+        p_sq, G_sq = sum(x * x for x in p), sum(x * x for x in G)
+        gains = (eta, g.gamma0, g.gamma1, g.gamma2, g.h1, g.h2, g.eps_v, p_sq, G_sq)
+        mu1, mu2 = eq31_mu(*gains, kappa)
+        _, mu2_printed = eq31_mu(*gains, float(KAPPA_PRINTED), g_coef=1.0)
+        bounds[regressor] = Bound(p, G, mu1, mu2, mu2_printed, math.sqrt(2 * eta * mu2 / mu1),
+                                  math.sqrt(2 * eta * mu2_printed / mu1))
+    return ScenarioValues(omega1, omega2, omega2_printed, eta, kappa, beta, phi_value(params), bounds)

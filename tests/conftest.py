@@ -1,0 +1,52 @@
+"""Shared test helpers: the repo root, the paper's params, and a params-file mutator."""
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = ROOT / "params" / "paper.toml"
+
+
+def mutate_params(section: str, key: str, literal: str | None, text: str | None = None) -> str:
+    """The paper's params text with [section] key set to a TOML literal (None: the line removed)."""
+    lines = (text if text is not None else PAPER.read_text()).splitlines()
+    current, out, hit = None, [], False
+    for line in lines:
+        m = re.match(r"^\[([a-z_]+)\]", line)
+        if m:
+            current = m.group(1)
+        if current == section and re.match(rf"^{re.escape(key)}\s*=", line):
+            hit = True
+            if literal is None:
+                continue
+            line = f"{key} = {literal}"
+        out.append(line)
+    assert hit, f"{section}.{key} not in params file"
+    return "\n".join(out) + "\n"
+
+
+def run_module(module: str, *args: str, env: dict | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", module, *args], cwd=ROOT, capture_output=True,
+                          text=True, env=env, timeout=300)
+
+
+@pytest.fixture(scope="session")
+def paper_params():
+    from derivation.params import load_params
+    return load_params(PAPER)
+
+
+@pytest.fixture(scope="session")
+def outcome(paper_params):
+    """Every check of the paper, run once per test session."""
+    from derivation.checks import Context, run_all
+    from derivation.scenario import scenario_values
+    ctx = Context(paper_params, scenario_values(paper_params))
+    out = run_all(ctx)
+    assert not out.failures, out.failures
+    return ctx, out.checks
