@@ -7,9 +7,9 @@ PY      := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 PARAMS  ?= params/paper.toml
 
-.PHONY: all verify test clean distclean help
+.PHONY: all verify regenerate check-generated test clean distclean help
 
-all: verify  ## the main job: verify the paper (later: regenerate, simulate)
+all: verify regenerate  ## the main job: verify the paper, regenerate the C
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
@@ -24,7 +24,14 @@ $(STAMP): pyproject.toml
 verify: $(STAMP)  ## derive and check every claim of the paper; write generated/derivation/
 	$(PY) -m derivation --params $(PARAMS)
 
-test: $(STAMP)  ## run the test suite
+regenerate: $(STAMP)  ## generate the controller's C into generated/c and generated/c_f32
+	$(PY) -m codegen --params $(PARAMS)
+
+check-generated: $(STAMP)  ## fail (with the diff) if generated/ differs from what the generators write
+	$(PY) -m derivation --quiet --check --params $(PARAMS)
+	$(PY) -m codegen --check --params $(PARAMS)
+
+test: $(STAMP) check-generated  ## run the test suite (includes check-generated)
 	$(PY) -m pytest -q
 
 clean:  ## remove build outputs and caches (keeps .venv)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import difflib
 import os
 import sys
 from collections import Counter
@@ -23,6 +24,8 @@ def main(argv: list[str] | None = None) -> int:
                     "could not be evaluated; 2: the params file is invalid or the design does not apply.")
     ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: %(default)s)")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory (default: %(default)s)")
+    ap.add_argument("--check", action="store_true",
+                    help="write nothing; exit 1 with a diff if --out's report differs from a fresh run")
     ap.add_argument("-q", "--quiet", action="store_true", help="print only the summary line")
     args = ap.parse_args(argv)
     try:
@@ -42,11 +45,29 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: check {name} could not be evaluated: {err}", file=sys.stderr)
         print("error: report not written", file=sys.stderr)
         return 1
-    write_atomic({args.out / "report.md": report_md(ctx, outcome.checks),
-                  args.out / "report.json": report_json(ctx, outcome.checks)})
+    files = {args.out / "report.md": report_md(ctx, outcome.checks),
+             args.out / "report.json": report_json(ctx, outcome.checks)}
+    if args.check:
+        return _check(files)
+    write_atomic(files)
     counts = Counter(c.status for c in outcome.checks)
     print(f"{len(outcome.checks)} checks: {counts['verified']} verified, {counts['erratum']} errata, "
           f"{counts['assumption']} assumptions -> {os.path.relpath(args.out)}/report.md, report.json")
+    return 0
+
+
+def _check(files: dict[Path, str]) -> int:
+    stale = False
+    for path, text in files.items():
+        old = path.read_text(encoding="utf-8") if path.exists() else ""
+        if old != text:
+            stale = True
+            sys.stdout.writelines(difflib.unified_diff(old.splitlines(keepends=True), text.splitlines(keepends=True),
+                                                       f"committed/{path.name}", f"regenerated/{path.name}"))
+    if stale:
+        print("error: the derivation report differs from a fresh run; update it with `make verify`", file=sys.stderr)
+        return 1
+    print("derivation report is current")
     return 0
 
 

@@ -38,7 +38,7 @@ def eq2_3_valves(ctx: Context):
                 "verified" if diff_ok else "erratum",
                 "P1 - P2 = 2 c0 c_u u and P1 + P2 = 2 c0 u0: the input enters the moment through c_u, the "
                 "bias u0 only scales the stiffness term (used at (5))",
-                r"P_{1,2} = c_0(u_0 \pm c_u u)", tex(sp.Eq(sp.Symbol("P_1 - P_2"), sp.factor(P1 - P2))),
+                r"P_{1,2} = c_0(u_0 \pm c_u u)", "P_1 - P_2 = " + tex(sp.factor(P1 - P2)),
                 corrected="" if diff_ok else tex(P1 - P2))
 
 
@@ -103,13 +103,13 @@ def eq5_linearization(ctx: Context):
 def eq7_state_space_check(ctx: Context):
     """Eq (7): (5) with the faulty input (6) u = rho v + phi, and the control direction eta > 0."""
     _, x2_dot = eq7_state_space()
-    yield compare("7", "x2' = omega1 x1 + rho omega2 v + phi omega2 + d_s", eq7_printed(), x2_dot,
-                  lhs=r"\dot{x}_2", ok="substituting (6) into (5) (theta = x1) gives the printed (7)",
-                  bad="(7) does not follow from (5)-(6)")
     v = ctx.values
     yield Check("6", "u = rho v + phi with rho >= rho_min > 0 keeps the sign of the input gain",
                 "verified", "rho omega2 >= rho_min omega2 = eta > 0 for every admissible fault: a multiplicative "
                 "fault weakens but never reverses the actuator", r"u = \rho v + \phi", r"\rho\omega_2 \geq \eta > 0")
+    yield compare("7", "x2' = omega1 x1 + rho omega2 v + phi omega2 + d_s", eq7_printed(), x2_dot,
+                  lhs=r"\dot{x}_2", ok="substituting (6) into (5) (theta = x1) gives the printed (7)",
+                  bad="(7) does not follow from (5)-(6)")
     yield Check("7", "the control direction is known: eta = rho_min omega2 > 0", "verified",
                 f"omega2 > 0 iff c1 eps0^2 + c2 eps0 + c3 > 0 (c0, c_u, r, J > 0); here eta = "
                 f"{ctx.params.fault.rho_min:.6g} * {v.omega2:.6g} = {v.eta:.6g} > 0 "

@@ -118,3 +118,43 @@ def control_law(regressor: str = "paper", robust: str = "tanh") -> ControlLaw:
     v_r = eq20_v_r(s, g_w, robust)
     return ControlLaw(regressor, e1, e2, s, phi, v_a, w, g_w, v_r, eq18_v(s, v_a, v_r),
                       eq21_p_hat_dot(s, phi), eq22_g_hat_dot(s, w))
+
+
+DISCRETIZATIONS = ("euler", "exact")
+
+
+def eq21_22_sampled_update(x_hat: sp.Matrix, rate: sp.Expr, forcing: sp.Matrix, ts: sp.Expr,
+                           method: str = "euler") -> sp.Matrix:
+    """One sample of length ts of x_hat' = forcing - rate*x_hat, the form of (21) and (22).
+
+    forcing (gamma1 s phi, or gamma2 |s| w) is held over the sample (zero-order hold).
+    euler:  x_hat + ts*(forcing - rate*x_hat).
+    exact:  the ODE's solution, x_hat + (1 - e^(-rate ts))*(forcing/rate - x_hat), written with
+            expm1 so that small rate*ts loses no digits.
+    """
+    if method == "euler":
+        return x_hat + ts * (forcing - rate * x_hat)
+    if method == "exact":
+        from sympy.codegen.cfunctions import expm1
+        return x_hat - expm1(-rate * ts) * (forcing / rate - x_hat)
+    raise ValueError(f"discretization must be one of {DISCRETIZATIONS}, got {method!r}")
+
+
+@dataclass(frozen=True)
+class ControllerStep:
+    """The sampled controller of the firmware step: outputs from the estimates at the start of the
+    sample, then the estimates advanced by one sample ts (eqs 18-22 with zero-order hold)."""
+    law: ControlLaw
+    p_hat_next: sp.Matrix
+    g_hat_next: sp.Matrix
+
+
+TS = sp.Symbol("t_s", positive=True)   # sample period of the firmware step
+
+
+def controller_step(regressor: str = "paper", discretization: str = "euler") -> ControllerStep:
+    """Eqs (18)-(22) sampled: v, s now; p_hat, G_hat one sample ahead."""
+    law = control_law(regressor)
+    p_next = eq21_22_sampled_update(S.p_hat, S.h1 * S.gamma1, S.gamma1 * law.s * law.phi, TS, discretization)
+    g_next = eq21_22_sampled_update(S.g_hat, S.h2 * S.gamma2, S.gamma2 * sp.Abs(law.s) * law.w, TS, discretization)
+    return ControllerStep(law, p_next, g_next)

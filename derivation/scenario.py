@@ -109,3 +109,24 @@ def scenario_values(params: Params) -> ScenarioValues:
         bounds[regressor] = Bound(p, G, mu1, mu2, mu2_printed, math.sqrt(2 * eta * mu2 / mu1),
                                   math.sqrt(2 * eta * mu2_printed / mu1))
     return ScenarioValues(omega1, omega2, omega2_printed, eta, kappa, beta, phi_value(params), bounds)
+
+
+@dataclass(frozen=True)
+class Section5Signals:
+    """Section 5's exogenous signals as SymPy expressions with this file's numbers: functions of t
+    (reference and its derivatives, rho) and of the state (d_s); phi is the drawn constant."""
+    yd: sp.Expr
+    yd_dot: sp.Expr
+    yd_ddot: sp.Expr
+    rho: sp.Expr
+    phi: float
+    d_s: sp.Expr
+
+
+def section5_signals(params: Params) -> Section5Signals:
+    """y_d = A cos(omega t) differentiated by SymPy; rho(t); d_s = a_sin sin(x1) x2 + a_sgn sgn(x1 x2)."""
+    ref, f, dist = params.reference, params.fault, params.disturbance
+    yd = ref.amplitude * sp.cos(sp.Float(ref.omega) * S.t)
+    rho = f.rho_inf + f.rho_amp * sp.exp(-f.rho_rate * S.t)
+    d_s = dist.a_sin * sp.sin(S.x1) * S.x2 + dist.a_sgn * sp.sign(S.x1 * S.x2)
+    return Section5Signals(yd, sp.diff(yd, S.t), sp.diff(yd, S.t, 2), rho, phi_value(params), d_s)

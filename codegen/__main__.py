@@ -1,0 +1,73 @@
+"""`python -m codegen` (= make regenerate): write generated/c and generated/c_f32 from a params file."""
+from __future__ import annotations
+
+import argparse
+import difflib
+import sys
+import time
+from pathlib import Path
+
+from derivation.params import DEFAULT_PARAMS, ParamsError, load_params
+
+from .emit import render_tree, write_tree
+
+DEFAULT_OUT = Path(__file__).resolve().parent.parent / "generated"
+
+
+def diff_tree(files: dict[str, str], out: Path) -> list[str]:
+    """Unified diff of the rendered files against those under ``out`` (missing files included)."""
+    lines: list[str] = []
+    for rel in sorted(files):
+        path = out / rel
+        old = path.read_text(encoding="utf-8") if path.exists() else ""
+        if old != files[rel]:
+            lines += difflib.unified_diff(old.splitlines(keepends=True), files[rel].splitlines(keepends=True),
+                                          f"committed/{rel}", f"regenerated/{rel}")
+    folders = {rel.split("/")[0] for rel in files}
+    for folder in sorted(folders):
+        for path in sorted((out / folder).glob("*")) if (out / folder).is_dir() else []:
+            rel = f"{folder}/{path.name}"
+            if rel not in files:
+                lines.append(f"only in committed tree: {rel}\n")
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m codegen",
+        description="Generate the controller's firmware C (c/ double, c_f32/ single precision) from a params "
+                    "file: CasADi's numeric core inside a Jinja2-rendered API. Writes atomically: on any error "
+                    "the output tree is left as it was. Exit 0 ok; 1 --check found a difference; 2 bad params.")
+    ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: %(default)s)")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output tree (default: %(default)s)")
+    ap.add_argument("--check", action="store_true",
+                    help="write nothing; compare what would be written with --out and print the diff")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    try:
+        params = load_params(args.params)
+    except ParamsError as exc:
+        print(f"error: {exc}; nothing written", file=sys.stderr)
+        return 2
+    try:
+        files = render_tree(params)
+    except Exception as exc:  # a generator bug or an untranslatable expression: say what, write nothing
+        print(f"error: generation failed ({type(exc).__name__}: {exc}); {args.out} left as it was", file=sys.stderr)
+        return 1
+    if args.check:
+        diff = diff_tree(files, args.out)
+        if diff:
+            sys.stdout.writelines(diff)
+            print(f"\nerror: {args.out} differs from what the generator writes; update it with `make regenerate`",
+                  file=sys.stderr)
+            return 1
+        print(f"generated C is current ({len(files)} files)")
+        return 0
+    write_tree(files, args.out)
+    print(f"wrote {len(files)} files under {args.out} in {time.perf_counter() - t0:.1f} s "
+          f"(regressor {params.controller.regressor}, discretization {params.controller.discretization})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

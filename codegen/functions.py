@@ -1,0 +1,114 @@
+"""CasADi SX Functions built from derivation/'s SymPy expressions (translated, never retyped).
+
+- ``controller_law``:  the continuous-time controller (18)-(22): v, s, p_hat_dot, G_hat_dot.
+- ``controller_step``: the sampled controller of the firmware API: v, s now, the estimates one
+  sample ahead (Euler or exact leakage), inputs and outputs laid out as codegen/layout.py says.
+- ``closed_loop_rhs``: plant (7) with faults (6) and the Section 5 disturbance, or the nonlinear
+  plant (1)-(4), with the continuous controller and adaptive laws; state [x1, x2, p_hat, G_hat].
+- ``rk4_step``: one fixed-step RK4 step of that right-hand side, from plain SX.
+"""
+from __future__ import annotations
+
+import functools
+
+import casadi as ca
+import sympy as sp
+
+from derivation import symbols as S
+from derivation.control_law import TS, control_law, controller_step as sym_controller_step
+from derivation.model import eq7_state_space, nonlinear_x2_dot, eq6_faulty_input
+from derivation.params import Params
+from derivation.scenario import physical_subs, scenario_values, section5_signals
+
+from .bridge import Translator
+from .layout import STEP_INPUTS, STEP_OUTPUTS
+
+PLANTS = ("linear", "nonlinear")
+
+# SymPy symbol of each scalar step input (arrays map element-wise to S.p_hat, S.g_hat).
+_INPUT_SYMBOLS = {
+    "x1": S.x1, "x2": S.x2, "yd": S.x1d, "yd_dot": S.x2d, "yd_ddot": S.x2d_dot,
+    "lambda_s": S.lambda_s, "gamma0": S.gamma0, "gamma1": S.gamma1, "gamma2": S.gamma2,
+    "h1": S.h1, "h2": S.h2, "eps_v": S.eps_v, "ts": TS,
+}
+_ARRAY_SYMBOLS = {"p_hat": S.p_hat, "g_hat": S.g_hat}
+
+
+def _step_inputs(names=None) -> tuple[list[ca.SX], dict[sp.Symbol, ca.SX], list[str]]:
+    """SX symbols for the step's inputs (in layout order) and the SymPy -> SX map."""
+    sx, mapping, used = [], {}, []
+    for m in STEP_INPUTS:
+        if names is not None and m.name not in names:
+            continue
+        sym = ca.SX.sym(m.name, m.size)
+        sx.append(sym)
+        used.append(m.name)
+        if m.size == 1:
+            mapping[_INPUT_SYMBOLS[m.name]] = sym
+        else:
+            mapping.update({_ARRAY_SYMBOLS[m.name][i]: sym[i] for i in range(m.size)})
+    return sx, mapping, used
+
+
+def controller_law(regressor: str = "paper") -> ca.Function:
+    """Continuous-time controller (18)-(22): (inputs, p_hat, g_hat, gains but ts) -> (v, s, p_hat_dot, g_hat_dot)."""
+    sx, mapping, names = _step_inputs([m.name for m in STEP_INPUTS if m.name != "ts"])
+    tr = Translator(mapping)
+    law = control_law(regressor)
+    outs = [tr(law.v), tr(law.s), tr(law.p_hat_dot), tr(law.g_hat_dot)]
+    return ca.Function("pam_ftc_law", sx, outs, names, ["v", "s", "p_hat_dot", "g_hat_dot"])
+
+
+@functools.lru_cache(maxsize=None)
+def controller_step(regressor: str = "paper", discretization: str = "euler") -> ca.Function:
+    """Sampled controller step of the C contract (layout.STEP_INPUTS -> layout.STEP_OUTPUTS)."""
+    sx, mapping, names = _step_inputs()
+    tr = Translator(mapping)
+    step = sym_controller_step(regressor, discretization)
+    outs = [tr(step.law.v), tr(step.law.s), tr(step.p_hat_next), tr(step.g_hat_next)]
+    outs = ca.cse(outs)
+    return ca.Function("pam_ftc_step", sx, outs, names, [m.name for m in STEP_OUTPUTS])
+
+
+def closed_loop_rhs(params: Params, plant: str = "linear", regressor: str | None = None) -> ca.Function:
+    """Closed-loop ODE of Section 5: (t, X) -> X_dot with X = [x1, x2, p_hat(3), G_hat(4)].
+
+    plant 'linear' is (7) with the derived omega1, omega2; 'nonlinear' is (1)-(4), with the external
+    disturbance d chosen so that both plants share d_s (then they differ by exactly the remainder of (5)).
+    """
+    if plant not in PLANTS:
+        raise ValueError(f"plant must be one of {PLANTS}, got {plant!r}")
+    regressor = regressor or params.controller.regressor
+    t = ca.SX.sym("t")
+    X = ca.SX.sym("X", 9)
+    sig = section5_signals(params)
+    vals = scenario_values(params)
+    g = params.gains
+    mapping = {S.t: t, S.x1: X[0], S.x2: X[1], **{S.p_hat[i]: X[2 + i] for i in range(3)},
+               **{S.g_hat[i]: X[5 + i] for i in range(4)}}
+    law = control_law(regressor)
+    gains = {S.lambda_s: g.lambda_s, S.gamma0: g.gamma0, S.gamma1: g.gamma1, S.gamma2: g.gamma2,
+             S.h1: g.h1, S.h2: g.h2, S.eps_v: g.eps_v}
+    ref = {S.x1d: sig.yd, S.x2d: sig.yd_dot, S.x2d_dot: sig.yd_ddot}
+    tr = Translator(mapping)
+    tr.symbols[S.v] = tr(law.v.subs(ref).subs(gains))                     # (18), then the faults (6):
+    tr.symbols[S.u] = tr(eq6_faulty_input(S.v).subs({S.rho: sig.rho, S.phi: sig.phi}))
+    if plant == "linear":
+        x2_dot = eq7_state_space(vals.omega1, vals.omega2, sig.d_s)[1].subs({S.rho: sig.rho, S.phi: sig.phi})
+    else:
+        ph = params.physical
+        d = -ph.J * sig.d_s - ph.b_v * S.x2          # d_s = -(b_v/J) x2 - d/J, the derived (5)
+        x2_dot = nonlinear_x2_dot(S.x1, S.x2, S.u, S.d).subs(physical_subs(params)).subs(S.d, d)
+    xdot = ca.vertcat(X[1], tr(x2_dot), tr(law.p_hat_dot.subs(ref).subs(gains)),
+                      tr(law.g_hat_dot.subs(ref).subs(gains)))
+    return ca.Function(f"pam_ftc_closed_loop_{plant}", [t, X], [ca.cse(xdot)], ["t", "X"], ["X_dot"])
+
+
+def rk4_step(rhs: ca.Function, h: float) -> ca.Function:
+    """One classical RK4 step of length h of an (t, X) -> X_dot Function, from plain SX."""
+    t, X = ca.SX.sym("t"), ca.SX.sym("X", rhs.size1_in(1))
+    k1 = rhs(t, X)
+    k2 = rhs(t + h / 2, X + h / 2 * k1)
+    k3 = rhs(t + h / 2, X + h / 2 * k2)
+    k4 = rhs(t + h, X + h * k3)
+    return ca.Function(rhs.name() + "_rk4", [t, X], [X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)], ["t", "X"], ["X_next"])

@@ -1,0 +1,56 @@
+"""The firmware API's data layout, once: struct members with units and equations.
+
+The templates render the C structs from these lists, the loader builds its ctypes structures
+from them, and functions.py names the CasADi step's inputs and outputs after them, so the three
+can never disagree.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Member:
+    name: str
+    size: int        # 1 = scalar, n = array of n
+    unit: str
+    equation: str
+    meaning: str
+
+
+GAINS = [
+    Member("lambda_s", 1, "1/s", "9", "slope of the filtered error s = lambda_s*e1 + e2"),
+    Member("gamma0", 1, "V*s/rad", "18", "feedback gain on s in v = -gamma0*s + v_a + v_r"),
+    Member("gamma1", 1, "1/s per unit of s*phi", "21", "adaptation gain of p_hat"),
+    Member("gamma2", 1, "1/s per unit of |s|*w", "22", "adaptation gain of G_hat"),
+    Member("h1", 1, "1", "21", "leakage of p_hat (p_hat decays at rate h1*gamma1)"),
+    Member("h2", 1, "1", "22", "leakage of G_hat (G_hat decays at rate h2*gamma2)"),
+    Member("eps_v", 1, "V^2", "20", "smoothing width of the robust term tanh(s*G_hat^T w/eps_v)"),
+    Member("ts", 1, "s", "21-22", "sample period: the estimates advance by ts per call"),
+]
+
+STATE = [
+    Member("p_hat", 3, "V/(rad/s), V/rad, V (paper) or V*s^2/rad (reference)", "19, 21",
+           "estimate of p, the regressor weights of v_a = -p_hat^T phi"),
+    Member("g_hat", 4, "V, V/rad, V/rad^2, 1", "20, 22",
+           "estimate of G = [lambda0, lambda1, lambda2, beta], the robust term's bound weights"),
+]
+
+INPUT = [
+    Member("x1", 1, "rad", "7", "measured joint angle theta"),
+    Member("x2", 1, "rad/s", "7", "measured joint angular velocity"),
+    Member("yd", 1, "rad", "8", "reference angle x_{1,d}"),
+    Member("yd_dot", 1, "rad/s", "8", "reference velocity x_{2,d} = d/dt yd"),
+    Member("yd_ddot", 1, "rad/s^2", "8", "reference acceleration d/dt x_{2,d} (used by the 'reference' regressor)"),
+]
+
+OUTPUT = [
+    Member("v", 1, "V", "18", "control signal v = -gamma0*s + v_a + v_r (the faulty actuator applies rho*v + phi)"),
+    Member("s", 1, "rad/s", "9", "filtered tracking error s = lambda_s*(x1 - yd) + (x2 - yd_dot)"),
+]
+
+# The CasADi step function: inputs = INPUT scalars, then the state arrays, then the GAINS;
+# outputs = OUTPUT scalars, then the next state arrays.
+STEP_INPUTS = [*INPUT, *STATE, *GAINS]
+STEP_OUTPUTS = [*OUTPUT, *(Member(m.name + "_next", m.size, m.unit, m.equation, "value after one sample")
+                           for m in STATE)]

@@ -1,0 +1,99 @@
+"""Compile generated C into a shared library under build/ and call it from Python (ctypes).
+
+The ctypes structures are built from codegen/layout.py, the same lists the templates render,
+so Python and C agree on every member by construction. Libraries are cached by a hash of the
+source and the flags; a changed source compiles anew.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from .layout import GAINS, INPUT, OUTPUT, STATE
+
+ROOT = Path(__file__).resolve().parent.parent
+BUILD = ROOT / "build" / "lib"
+CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared"]
+STATUS = {0: "PAM_FTC_OK", 1: "PAM_FTC_ERR_ARG", 2: "PAM_FTC_ERR_GAINS", 3: "PAM_FTC_ERR_INPUT",
+          4: "PAM_FTC_ERR_STATE", 5: "PAM_FTC_ERR_RANGE"}
+
+
+def _struct(name: str, members, real) -> type[ctypes.Structure]:
+    fields = [(m.name, real if m.size == 1 else real * m.size) for m in members]
+    return type(name, (ctypes.Structure,), {"_fields_": fields})
+
+
+def compile_shared(src_dir: Path, build_dir: Path = BUILD, extra_flags: tuple[str, ...] = ()) -> Path:
+    """gcc the folder's pam_ftc.c into a shared library; returns its path (cached by content)."""
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        raise RuntimeError("no C compiler (gcc) on PATH: install it, e.g. `apt-get install gcc`")
+    src = Path(src_dir) / "pam_ftc.c"
+    flags = [*CFLAGS, *extra_flags]
+    key = hashlib.sha256(src.read_bytes() + (Path(src_dir) / "pam_ftc.h").read_bytes()
+                         + " ".join(flags).encode()).hexdigest()[:16]
+    lib = Path(build_dir) / f"pam_ftc_{key}.so"
+    if not lib.exists():
+        lib.parent.mkdir(parents=True, exist_ok=True)
+        tmp = lib.with_suffix(".tmp.so")
+        subprocess.run([cc, *flags, "-I", str(src_dir), str(src), "-o", str(tmp), "-lm"], check=True,
+                       capture_output=True, text=True)
+        tmp.replace(lib)
+    return lib
+
+
+class CController:
+    """The generated C controller of one build folder (generated/c or generated/c_f32)."""
+
+    def __init__(self, src_dir: Path, build_dir: Path = BUILD, extra_flags: tuple[str, ...] = ()):
+        header = (Path(src_dir) / "pam_ftc.h").read_text()
+        self.single = "typedef float pam_ftc_real;" in header
+        self.real = ctypes.c_float if self.single else ctypes.c_double
+        self.dtype = np.float32 if self.single else np.float64
+        self.Gains = _struct("pam_ftc_gains", GAINS, self.real)
+        self.State = _struct("pam_ftc_state", STATE, self.real)
+        self.Input = _struct("pam_ftc_input", INPUT, self.real)
+        self.Output = _struct("pam_ftc_output", OUTPUT, self.real)
+        self.lib = ctypes.CDLL(str(compile_shared(src_dir, build_dir, extra_flags)))
+        P = ctypes.POINTER
+        self.lib.pam_ftc_gains_default.argtypes = [P(self.Gains)]
+        self.lib.pam_ftc_gains_default.restype = None
+        self.lib.pam_ftc_init.argtypes = [P(self.State), P(self.Gains)]
+        self.lib.pam_ftc_step.argtypes = [P(self.State), P(self.Gains), P(self.Input), P(self.Output)]
+
+    def gains_default(self):
+        g = self.Gains()
+        self.lib.pam_ftc_gains_default(ctypes.byref(g))
+        return g
+
+    def gains(self, **values: float):
+        """Default gains with some members replaced."""
+        g = self.gains_default()
+        for k, v in values.items():
+            setattr(g, k, v)
+        return g
+
+    def init(self, gains=None):
+        st = self.State()
+        rc = self.lib.pam_ftc_init(ctypes.byref(st), ctypes.byref(gains if gains is not None else self.gains_default()))
+        return rc, st
+
+    def step(self, state, gains, inp):
+        """One pam_ftc_step; ``state`` is advanced in place. Returns (status, Output)."""
+        out = self.Output()
+        rc = self.lib.pam_ftc_step(ctypes.byref(state), ctypes.byref(gains), ctypes.byref(inp), ctypes.byref(out))
+        return rc, out
+
+    def step_vector(self, z: np.ndarray) -> tuple[int, np.ndarray]:
+        """Step from one flat vector in layout.STEP_INPUTS order; returns (status, flat STEP_OUTPUTS)."""
+        z = np.asarray(z, dtype=np.float64)
+        inp = self.Input(*z[:5])
+        st = self.State((self.real * 3)(*z[5:8]), (self.real * 4)(*z[8:12]))
+        g = self.Gains(*z[12:20])
+        rc, out = self.step(st, g, inp)
+        return rc, np.array([out.v, out.s, *st.p_hat, *st.g_hat], dtype=np.float64)

@@ -1,0 +1,225 @@
+/*
+ * pam_ftc.c -- GENERATED FILE, DO NOT EDIT. Regenerate with `make regenerate`.
+ *
+ * Generator: pam-ftc codegen 0.1.0, template pam_ftc.c.j2; CasADi 3.8.2
+ * Params:    paper.toml, SHA-256 2984667489dd516c375bc743b4476631671ca9810573e8be7cbd2ea91d00ea29
+ * Variant:   regressor "paper", discretization "euler", single precision (float)
+ *
+ * Robust adaptive fault-tolerant angle-tracking controller for a joint driven by two pneumatic
+ * artificial muscles (Ma, Yan, Zhao, Ji), eqs (18)-(22), corrected as in
+ * generated/derivation/report.md (tanh in (20); see the regressor above).
+ */
+#include "pam_ftc.h"
+
+#include <math.h>
+#include <stddef.h>
+
+/* Results of the numeric core, in this order. */
+#define PAM_FTC_RES_V 0  /* 1 value */
+#define PAM_FTC_RES_S 1  /* 1 value */
+#define PAM_FTC_RES_P_HAT_NEXT 2  /* 3 values */
+#define PAM_FTC_RES_G_HAT_NEXT 5  /* 4 values */
+#define PAM_FTC_N_RES 9
+
+/* The numeric core: CasADi's instruction list of the step (105 instructions),
+ * printed in single precision. Reads the estimates at the start of the sample. */
+static void pam_ftc_core(const pam_ftc_input *in, const pam_ftc_state *st,
+                         const pam_ftc_gains *g, pam_ftc_real res[PAM_FTC_N_RES])
+{
+    pam_ftc_real w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16;
+    w0 = st->p_hat[2];
+    w1 = st->g_hat[0];
+    w2 = st->g_hat[1];
+    w3 = in->x1;
+    w4 = w3*w3;
+    w5 = in->x2;
+    w6 = w5*w5;
+    w4 = w4 + w6;
+    w6 = sqrtf(w4);
+    w7 = w2*w6;
+    w7 = w1 + w7;
+    w8 = st->g_hat[2];
+    w9 = w8*w4;
+    w7 = w7 + w9;
+    w9 = st->g_hat[3];
+    w10 = st->p_hat[0];
+    w11 = in->yd_dot;
+    w5 = w5 - w11;
+    w11 = w10*w5;
+    w12 = w0 + w11;
+    w13 = st->p_hat[1];
+    w14 = w13*w3;
+    w12 = w12 + w14;
+    w12 = fabsf(w12);
+    w15 = w9*w12;
+    w7 = w7 + w15;
+    w15 = g->lambda_s;
+    w16 = in->yd;
+    w16 = w3 - w16;
+    w15 = w15*w16;
+    w15 = w5 + w15;
+    w16 = g->eps_v;
+    w16 = w15/w16;
+    w16 = w16*w7;
+    w16 = tanhf(w16);
+    w7 = w7*w16;
+    w7 = w0 + w7;
+    w7 = w7 + w11;
+    w7 = w7 + w14;
+    w14 = g->gamma0;
+    w14 = w14*w15;
+    w7 = w7 + w14;
+    w7 = -w7;
+    res[0] = w7;
+    res[1] = w15;
+    w7 = g->ts;
+    w14 = g->gamma1;
+    w5 = w14*w5;
+    w5 = w5*w15;
+    w11 = w10*w14;
+    w16 = g->h1;
+    w11 = w11*w16;
+    w5 = w5 - w11;
+    w5 = w7*w5;
+    w10 = w10 + w5;
+    res[2] = w10;
+    w3 = w3*w14;
+    w3 = w3*w15;
+    w10 = w13*w14;
+    w10 = w10*w16;
+    w3 = w3 - w10;
+    w3 = w7*w3;
+    w13 = w13 + w3;
+    res[3] = w13;
+    w13 = w14*w15;
+    w14 = w0*w14;
+    w14 = w14*w16;
+    w13 = w13 - w14;
+    w13 = w7*w13;
+    w0 = w0 + w13;
+    res[4] = w0;
+    w0 = g->gamma2;
+    w15 = fabsf(w15);
+    w13 = w0*w15;
+    w14 = w1*w0;
+    w16 = g->h2;
+    w14 = w14*w16;
+    w13 = w13 - w14;
+    w13 = w7*w13;
+    w1 = w1 + w13;
+    res[5] = w1;
+    w6 = w0*w6;
+    w6 = w6*w15;
+    w1 = w2*w0;
+    w1 = w1*w16;
+    w6 = w6 - w1;
+    w6 = w7*w6;
+    w2 = w2 + w6;
+    res[6] = w2;
+    w4 = w0*w4;
+    w4 = w4*w15;
+    w2 = w8*w0;
+    w2 = w2*w16;
+    w4 = w4 - w2;
+    w4 = w7*w4;
+    w8 = w8 + w4;
+    res[7] = w8;
+    w12 = w0*w12;
+    w12 = w12*w15;
+    w0 = w9*w0;
+    w0 = w0*w16;
+    w12 = w12 - w0;
+    w7 = w7*w12;
+    w9 = w9 + w7;
+    res[8] = w9;
+}
+
+void pam_ftc_gains_default(pam_ftc_gains *g)
+{
+    if (g == NULL) {
+        return;
+    }
+    g->lambda_s = 2.0f;
+    g->gamma0 = 10.0f;
+    g->gamma1 = 5.0f;
+    g->gamma2 = 5.0f;
+    g->h1 = 2.0f;
+    g->h2 = 2.0f;
+    g->eps_v = 0.100000001f;
+    g->ts = 0.00100000005f;
+}
+
+static int pam_ftc_gains_valid(const pam_ftc_gains *g)
+{
+    return isfinite(g->lambda_s) && g->lambda_s > 0.0f
+        && isfinite(g->gamma0) && g->gamma0 > 0.0f
+        && isfinite(g->gamma1) && g->gamma1 > 0.0f
+        && isfinite(g->gamma2) && g->gamma2 > 0.0f
+        && isfinite(g->h1) && g->h1 > 0.0f
+        && isfinite(g->h2) && g->h2 > 0.0f
+        && isfinite(g->eps_v) && g->eps_v > 0.0f
+        && isfinite(g->ts) && g->ts > 0.0f;
+}
+
+static int pam_ftc_all_finite(const pam_ftc_real *x, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!isfinite(x[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+int pam_ftc_init(pam_ftc_state *st, const pam_ftc_gains *g)
+{
+    if (st == NULL || g == NULL) {
+        return PAM_FTC_ERR_ARG;
+    }
+    if (!pam_ftc_gains_valid(g)) {
+        return PAM_FTC_ERR_GAINS;
+    }
+    st->p_hat[0] = 0.0f;
+    st->p_hat[1] = 0.0f;
+    st->p_hat[2] = 0.0f;
+    st->g_hat[0] = 0.0f;
+    st->g_hat[1] = 0.0f;
+    st->g_hat[2] = 0.0f;
+    st->g_hat[3] = 0.0f;
+    return PAM_FTC_OK;
+}
+
+int pam_ftc_step(pam_ftc_state *st, const pam_ftc_gains *g,
+                 const pam_ftc_input *in, pam_ftc_output *out)
+{
+    pam_ftc_real res[PAM_FTC_N_RES];
+    int i;
+    if (st == NULL || g == NULL || in == NULL || out == NULL) {
+        return PAM_FTC_ERR_ARG;
+    }
+    out->v = 0.0f;
+    out->s = 0.0f;
+    if (!pam_ftc_gains_valid(g)) {
+        return PAM_FTC_ERR_GAINS;
+    }
+    if (!(isfinite(in->x1) && isfinite(in->x2) && isfinite(in->yd) && isfinite(in->yd_dot) && isfinite(in->yd_ddot))) {
+        return PAM_FTC_ERR_INPUT;
+    }
+    if (!(pam_ftc_all_finite(st->p_hat, PAM_FTC_N_P_HAT) && pam_ftc_all_finite(st->g_hat, PAM_FTC_N_G_HAT))) {
+        return PAM_FTC_ERR_STATE;
+    }
+    pam_ftc_core(in, st, g, res);
+    if (!pam_ftc_all_finite(res, PAM_FTC_N_RES)) {
+        return PAM_FTC_ERR_RANGE;
+    }
+    out->v = res[PAM_FTC_RES_V];
+    out->s = res[PAM_FTC_RES_S];
+    for (i = 0; i < PAM_FTC_N_P_HAT; ++i) {
+        st->p_hat[i] = res[PAM_FTC_RES_P_HAT_NEXT + i];
+    }
+    for (i = 0; i < PAM_FTC_N_G_HAT; ++i) {
+        st->g_hat[i] = res[PAM_FTC_RES_G_HAT_NEXT + i];
+    }
+    return PAM_FTC_OK;
+}

@@ -1,0 +1,115 @@
+/*
+ * pam_ftc.h -- GENERATED FILE, DO NOT EDIT. Regenerate with `make regenerate`.
+ *
+ * Generator: pam-ftc codegen 0.1.0, template pam_ftc.h.j2; CasADi 3.8.2
+ * Params:    paper.toml, SHA-256 2984667489dd516c375bc743b4476631671ca9810573e8be7cbd2ea91d00ea29
+ * Variant:   regressor "paper", discretization "euler", single precision (float)
+ *
+ * Robust adaptive fault-tolerant angle-tracking controller for a joint driven by two pneumatic
+ * artificial muscles (Ma, Yan, Zhao, Ji), eqs (18)-(22), corrected as in
+ * generated/derivation/report.md (tanh in (20); see the regressor above).
+ */
+#ifndef PAM_FTC_H
+#define PAM_FTC_H
+
+/*
+ * Contract
+ * --------
+ * pam_ftc_step() is one sample of the controller. From the estimates held at the start of the
+ * call it computes
+ *     e1 = x1 - yd,  e2 = x2 - yd_dot,  s = lambda_s*e1 + e2                          (8), (9)
+ *     phi = [e2, x1, 1] ("paper") or [e2, x1, yd_ddot] ("reference")                 (13)
+ *     v_a = -p_hat^T phi,  w = [1, ||x||, ||x||^2, |v_a|],  ||x|| = sqrt(x1^2 + x2^2)  (19), (17)
+ *     v_r = -(G_hat^T w) * tanh(s * G_hat^T w / eps_v)                                (20)
+ *     v   = -gamma0*s + v_a + v_r                                                     (18)
+ * writes out->v and out->s, then advances the estimates by one sample of length ts:
+ *     p_hat += ts*(gamma1*s*phi - h1*gamma1*p_hat)                                    (21), Euler
+ *     G_hat += ts*(gamma2*|s|*w - h2*gamma2*G_hat)                                    (22), Euler
+ *
+ * Errors leave *st untouched. For every code but PAM_FTC_ERR_ARG, out->v = out->s = 0 (a safe
+ * command); PAM_FTC_ERR_ARG writes nothing. Checked in this order:
+ *     PAM_FTC_ERR_ARG    a NULL pointer
+ *     PAM_FTC_ERR_GAINS  a gain not finite or not > 0
+ *     PAM_FTC_ERR_INPUT  an input member not finite
+ *     PAM_FTC_ERR_STATE  an estimate in *st not finite (a corrupted state)
+ *     PAM_FTC_ERR_RANGE  finite inputs whose result would not be finite in this precision
+ *                        (e.g. ||x||^2 overflowing); the estimates are not advanced
+ * So the estimates never become non-finite. Guards: tanh's argument s*G_hat^T w/eps_v may be
+ * +-inf for huge s, where tanh is exactly +-1, so it needs none; every output and next estimate
+ * is tested with isfinite() before it is committed.
+ *
+ * Properties: C99, no heap, no stdio, no file-scope mutable state; reentrant (all state is in
+ * the caller's pam_ftc_state). Only this file's float type is used * (single-precision arithmetic only: tanhf, sqrtf, fabsf).
+ * The double (generated/c) and single (generated/c_f32) builds share every name: link one.
+ * Units: lengths and angles as in params/paper.toml (rad, rad/s, V, s).
+ */
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Scalar type of this build. */
+typedef float pam_ftc_real;
+
+#define PAM_FTC_OK        0
+#define PAM_FTC_ERR_ARG   1  /* a NULL pointer */
+#define PAM_FTC_ERR_GAINS 2  /* a gain not finite or not > 0 */
+#define PAM_FTC_ERR_INPUT 3  /* an input not finite */
+#define PAM_FTC_ERR_STATE 4  /* an estimate in the state not finite */
+#define PAM_FTC_ERR_RANGE 5  /* the result would not be finite in this precision */
+
+#define PAM_FTC_N_P_HAT 3
+#define PAM_FTC_N_G_HAT 4
+#define PAM_FTC_REGRESSOR "paper"
+#define PAM_FTC_DISCRETIZATION "euler"
+#define PAM_FTC_PRECISION "single"
+
+/** Gains of eqs (9), (18)-(22) and the sample period; each must be finite and > 0. */
+typedef struct {
+    pam_ftc_real lambda_s;  /* [1/s] eq (9): slope of the filtered error s = lambda_s*e1 + e2 */
+    pam_ftc_real gamma0;  /* [V*s/rad] eq (18): feedback gain on s in v = -gamma0*s + v_a + v_r */
+    pam_ftc_real gamma1;  /* [1/s per unit of s*phi] eq (21): adaptation gain of p_hat */
+    pam_ftc_real gamma2;  /* [1/s per unit of |s|*w] eq (22): adaptation gain of G_hat */
+    pam_ftc_real h1;  /* [1] eq (21): leakage of p_hat (p_hat decays at rate h1*gamma1) */
+    pam_ftc_real h2;  /* [1] eq (22): leakage of G_hat (G_hat decays at rate h2*gamma2) */
+    pam_ftc_real eps_v;  /* [V^2] eq (20): smoothing width of the robust term tanh(s*G_hat^T w/eps_v) */
+    pam_ftc_real ts;  /* [s] eq (21-22): sample period: the estimates advance by ts per call */
+} pam_ftc_gains;
+
+/** The controller's memory: the adaptive estimates, advanced by every pam_ftc_step(). */
+typedef struct {
+    pam_ftc_real p_hat[3];  /* [V/(rad/s), V/rad, V (paper) or V*s^2/rad (reference)] eq (19, 21): estimate of p, the regressor weights of v_a = -p_hat^T phi */
+    pam_ftc_real g_hat[4];  /* [V, V/rad, V/rad^2, 1] eq (20, 22): estimate of G = [lambda0, lambda1, lambda2, beta], the robust term's bound weights */
+} pam_ftc_state;
+
+/** Measurements and reference of one sample. */
+typedef struct {
+    pam_ftc_real x1;  /* [rad] eq (7): measured joint angle theta */
+    pam_ftc_real x2;  /* [rad/s] eq (7): measured joint angular velocity */
+    pam_ftc_real yd;  /* [rad] eq (8): reference angle x_{1,d} */
+    pam_ftc_real yd_dot;  /* [rad/s] eq (8): reference velocity x_{2,d} = d/dt yd */
+    pam_ftc_real yd_ddot;  /* [rad/s^2] eq (8): reference acceleration d/dt x_{2,d} (used by the 'reference' regressor) */
+} pam_ftc_input;
+
+/** Results of one sample. */
+typedef struct {
+    pam_ftc_real v;  /* [V] eq (18): control signal v = -gamma0*s + v_a + v_r (the faulty actuator applies rho*v + phi) */
+    pam_ftc_real s;  /* [rad/s] eq (9): filtered tracking error s = lambda_s*(x1 - yd) + (x2 - yd_dot) */
+} pam_ftc_output;
+
+/** Fill *g with the params file's gains (paper.toml). Does nothing if g is NULL. */
+void pam_ftc_gains_default(pam_ftc_gains *g);
+
+/** Set the estimates to the params file's p_hat(0), G_hat(0). PAM_FTC_ERR_ARG if a pointer is
+ *  NULL, PAM_FTC_ERR_GAINS (state untouched) if *g is invalid; else PAM_FTC_OK. */
+int pam_ftc_init(pam_ftc_state *st, const pam_ftc_gains *g);
+
+/** One controller sample, as the contract above says. Returns PAM_FTC_OK or an error code. */
+int pam_ftc_step(pam_ftc_state *st, const pam_ftc_gains *g,
+                 const pam_ftc_input *in, pam_ftc_output *out);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* PAM_FTC_H */
