@@ -8,7 +8,7 @@ import sympy as sp
 
 from . import symbols as S
 from .checks import Check, Context, check, compare, is_zero, tex
-from .control_law import control_law
+from .control_law import control_law, eq21_22_sampled_update
 from .lyapunov import (KAPPA_PRINTED, G_vec, dot, eq13_p, eq13_p_printed, eq16_split, eq17_G_w,
                        eq24_lines, eq27_printed_lines, eq27_V2_dot_bound, eq28_29_lines, eq30_bound,
                        kappa, lemma1_argmax, lemma1_at_argmax, lemma1_kappa, p_dot_vec, p_vec,
@@ -152,6 +152,22 @@ def eq18_22_law(ctx: Context):
 
 
 @check
+def eq21_22_sampled(ctx: Context):
+    """Not in the paper: the firmware's sampled form of (21)-(22), exact leakage step verified."""
+    x0, a, b, tau, ts = sp.symbols("x_0 a b tau t_s", positive=True)
+    exact = eq21_22_sampled_update(sp.Matrix([x0]), a, sp.Matrix([b]), tau, "exact")[0]
+    ode_ok = is_zero(sp.diff(exact, tau) - (b - a * exact).rewrite(sp.exp)) and is_zero(exact.subs(tau, 0) - x0)
+    euler = eq21_22_sampled_update(sp.Matrix([x0]), a, sp.Matrix([b]), ts, "euler")[0]
+    taylor_ok = is_zero(sp.series(exact.subs(tau, ts).rewrite(sp.exp), ts, 0, 2).removeO() - euler)
+    ok = ode_ok and taylor_ok
+    yield Check("21-22", "(toolkit) the sampled estimate update with s phi and |s| w held over ts",
+                "verified" if ok else "erratum",
+                "x + (1 - e^(-a tau))(b/a - x) solves x' = b - a x with x(0) = x, so discretization = \"exact\" "
+                "integrates the leakage exactly; its first-order Taylor term in ts is the Euler step",
+                "", tex(sp.Eq(sp.Symbol(r"\hat x(t_s)"), exact.subs(tau, ts))), corrected="" if ok else "fails")
+
+
+@check
 def eq24_proof_steps(ctx: Context):
     """Eq (24): substituting (18) into (17), and the two add-and-subtract identities."""
     rng = _rng()
@@ -164,7 +180,7 @@ def eq24_proof_steps(ctx: Context):
                 "verified" if ok else "erratum",
                 "an unprinted step: (17) carries (rho/rho_min) s v, and rho/rho_min >= 1 is dropped from "
                 "-gamma0 s^2 and from s v_r; valid because s v_r = -a tanh(a/eps_v) <= 0 (tanh is odd and "
-                f"increasing; sampled on {len(a)} points, max {float(np.max(s_vr_tanh)):.3g}). With the printed tan "
+                f"increasing; sampled on {len(a)} points, max {float(np.max(s_vr_tanh)) + 0.0:.3g}). With the printed tan "
                 f"it fails (max of -a tan a on the same points: {float(np.max(s_vr_tan)):.3g} > 0)",
                 r"\frac{\rho}{\rho_{\min}} s(-\gamma_0 s + v_r) \leq -\gamma_0 s^2 + s v_r",
                 r"s v_r = -a\tanh(a/\varepsilon_v) \leq 0,\ \rho/\rho_{\min} \geq 1",
@@ -295,7 +311,9 @@ def eq31_theorem1(ctx: Context):
                 tex(sol.printed), tex(sol.V), corrected="" if same else tex(sol.V))
     bound_ok = is_zero(sol.s_limit - theorem1_bound_printed())
     yield Check("23", "lim_{t->oo} |s(t)| <= sqrt(2 eta mu2/mu1)", "erratum",
-                f"s^2/(2 eta) <= V2 and the comparison solution give the printed bound, but for lim sup: "
+                ("s^2/(2 eta) <= V2 and the comparison solution give the printed bound (SymPy: lim sqrt(2 eta V(t)) "
+                 "= sqrt(2 eta mu2/mu1)), but for lim sup: " if bound_ok else
+                 "the limit of sqrt(2 eta V(t)) differs from the printed bound; ") +
                 f"|s(t)| need not converge. Values: {ctx.params.controller.regressor} regressor, eta = {val.eta:.6g}, "
                 f"mu1 = {b.mu1:.6g}, mu2 = {b.mu2:.6g}: bound {b.s_bound:.6g} (printed mu2: {b.s_bound_printed:.6g})",
                 r"\lim_{t\to\infty}|s(t)| \leq \sqrt{2\eta\mu_2/\mu_1}",

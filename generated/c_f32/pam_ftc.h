@@ -39,7 +39,9 @@
  * is tested with isfinite() before it is committed.
  *
  * Properties: C99, no heap, no stdio, no file-scope mutable state; reentrant (all state is in
- * the caller's pam_ftc_state). Only this file's float type is used * (single-precision arithmetic only: tanhf, sqrtf, fabsf).
+ * the caller's pam_ftc_state). Only this file's float type is used.
+ * Single-precision arithmetic only: tanhf, sqrtf, fabsf;
+ * every literal carries the f suffix.
  * The double (generated/c) and single (generated/c_f32) builds share every name: link one.
  * Units: lengths and angles as in params/paper.toml (rad, rad/s, V, s).
  */
