@@ -7,9 +7,9 @@ PY      := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 PARAMS  ?= params/paper.toml
 
-.PHONY: all verify regenerate check-generated test clean distclean help
+.PHONY: all verify regenerate simulate check-generated test clean distclean help
 
-all: verify regenerate  ## the main job: verify the paper, regenerate the C
+all: verify regenerate simulate  ## the main job: verify the paper, regenerate the C, simulate Section 5
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
@@ -26,6 +26,9 @@ verify: $(STAMP)  ## derive and check every claim of the paper; write generated/
 
 regenerate: $(STAMP)  ## generate the controller's C into generated/c and generated/c_f32
 	$(PY) -m codegen --params $(PARAMS)
+
+simulate: $(STAMP)  ## Section 5 reproduced: build/figures/, build/summary.json and summary.md
+	$(PY) -m simulation --params $(PARAMS)
 
 check-generated: $(STAMP)  ## fail (with the diff) if generated/ differs from what the generators write
 	$(PY) -m derivation --quiet --check --params $(PARAMS)

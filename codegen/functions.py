@@ -112,3 +112,38 @@ def rk4_step(rhs: ca.Function, h: float) -> ca.Function:
     k3 = rhs(t + h / 2, X + h / 2 * k2)
     k4 = rhs(t + h, X + h * k3)
     return ca.Function(rhs.name() + "_rk4", [t, X], [X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)], ["t", "X"], ["X_next"])
+
+
+def plant_rhs(params: Params, plant: str = "linear") -> ca.Function:
+    """Plant alone, for sampled-data loops: (t, x[2], v) -> x_dot, with Section 5's faults and d_s."""
+    if plant not in PLANTS:
+        raise ValueError(f"plant must be one of {PLANTS}, got {plant!r}")
+    t, x, v = ca.SX.sym("t"), ca.SX.sym("x", 2), ca.SX.sym("v")
+    sig = section5_signals(params)
+    vals = scenario_values(params)
+    tr = Translator({S.t: t, S.x1: x[0], S.x2: x[1], S.v: v})
+    tr.symbols[S.u] = tr(eq6_faulty_input(S.v).subs({S.rho: sig.rho, S.phi: sig.phi}))
+    if plant == "linear":
+        x2_dot = eq7_state_space(vals.omega1, vals.omega2, sig.d_s)[1].subs({S.rho: sig.rho, S.phi: sig.phi})
+    else:
+        ph = params.physical
+        d = -ph.J * sig.d_s - ph.b_v * S.x2          # d_s = -(b_v/J) x2 - d/J, the derived (5)
+        x2_dot = nonlinear_x2_dot(S.x1, S.x2, S.u, S.d).subs(physical_subs(params)).subs(S.d, d)
+    return ca.Function(f"pam_ftc_plant_{plant}", [t, x, v], [ca.vertcat(x[1], tr(x2_dot))], ["t", "x", "v"], ["x_dot"])
+
+
+def plant_sample_step(rhs: ca.Function, ts: float, substeps: int) -> ca.Function:
+    """(t_k, x_k, v_k) -> x(t_k + ts): v held (zero-order hold), `substeps` RK4 steps of ts/substeps.
+
+    Sub-step j starts at t_k + j*h, h = ts/substeps; its stages are at t, t + h/2, t + h/2, t + h.
+    """
+    t0, x0, v = ca.SX.sym("t"), ca.SX.sym("x", 2), ca.SX.sym("v")
+    h, x = ts / substeps, x0
+    for j in range(substeps):
+        t = t0 + j * h
+        k1 = rhs(t, x, v)
+        k2 = rhs(t + h / 2, x + h / 2 * k1, v)
+        k3 = rhs(t + h / 2, x + h / 2 * k2, v)
+        k4 = rhs(t + h, x + h * k3, v)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function(rhs.name() + "_zoh", [t0, x0, v], [x], ["t", "x", "v"], ["x_next"])

@@ -1,0 +1,78 @@
+"""Software-in-the-loop: the generated C controller sampled every ts, the plant integrated between.
+
+``run_sil`` runs any params file with either build (double or single), either plant (linear (7)
+or nonlinear (1)-(4)), either regressor and either discretization: a variant that differs from
+the committed generated/ tree is generated under build/sil/ first (cached by content).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+
+from codegen.emit import render_tree, tree_digest, write_tree
+from codegen.functions import plant_rhs, plant_sample_step
+from codegen.loader import STATUS, CController
+from derivation.params import Controller, Params
+
+ROOT = Path(__file__).resolve().parent.parent
+BUILD = ROOT / "build" / "sil"
+FOLDER = {"double": "c", "single": "c_f32"}
+
+
+def variant(params: Params, regressor: str | None = None, discretization: str | None = None) -> Params:
+    """The params with the controller variant replaced (None keeps the file's choice)."""
+    c = params.controller
+    return dataclasses.replace(params, controller=Controller(regressor or c.regressor,
+                                                             discretization or c.discretization))
+
+
+def controller_library(params: Params, precision: str = "double") -> CController:
+    """Generate (if needed) and compile the C controller of exactly this params' variant."""
+    files = render_tree(params)
+    folder = BUILD / tree_digest(files)[:16]
+    if not (folder / FOLDER[precision] / "pam_ftc.c").exists():
+        write_tree(files, folder)
+    return CController(folder / FOLDER[precision], build_dir=BUILD / "lib")
+
+
+def reference(params: Params, t: float) -> tuple[float, float, float]:
+    """Section 5's y_d = A cos(omega t) and its first two derivatives."""
+    A, w = params.reference.amplitude, params.reference.omega
+    return A * math.cos(w * t), -A * w * math.sin(w * t), -A * w * w * math.cos(w * t)
+
+
+def run_sil(params: Params, precision: str = "double", plant: str = "linear", regressor: str | None = None,
+            discretization: str | None = None, horizon: float | None = None, substeps: int = 4) -> dict:
+    """The sampled-data closed loop with the generated C in it.
+
+    At t_k = k*ts: the C step reads x(t_k) and the reference at t_k, returns v_k (recorded with s_k
+    and the estimates it used), and v_k is held while `substeps` RK4 steps carry the plant to t_k + ts.
+    """
+    params = variant(params, regressor, discretization)
+    ctl = controller_library(params, precision)
+    ts = params.simulation.ts
+    n = round((horizon if horizon is not None else params.simulation.horizon) / ts)
+    step_plant = plant_sample_step(plant_rhs(params, plant), ts, substeps)
+    gains = ctl.gains_default()
+    rc, state = ctl.init(gains)
+    if rc != 0:
+        raise RuntimeError(f"pam_ftc_init returned {STATUS[rc]}")
+    out = {k: np.empty(n) for k in ("t", "x1", "x2", "v", "s")}
+    out["p_hat"], out["g_hat"] = np.empty((n, 3)), np.empty((n, 4))
+    x = np.array([params.initial.x1, params.initial.x2])
+    inp = ctl.Input()
+    for k in range(n):
+        t = k * ts
+        inp.x1, inp.x2 = x[0], x[1]
+        inp.yd, inp.yd_dot, inp.yd_ddot = reference(params, t)
+        out["p_hat"][k], out["g_hat"][k] = state.p_hat[:], state.g_hat[:]
+        rc, o = ctl.step(state, gains, inp)
+        if rc != 0:
+            raise RuntimeError(f"pam_ftc_step returned {STATUS[rc]} at t = {t:.4f} s")
+        out["t"][k], out["x1"][k], out["x2"][k], out["v"][k], out["s"][k] = t, x[0], x[1], o.v, o.s
+        x = np.asarray(step_plant(t, x, o.v), dtype=float).ravel()
+    out["x_final"] = x
+    return out

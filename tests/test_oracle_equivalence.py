@@ -1,0 +1,187 @@
+"""Everything the toolkit computes, against the independent NumPy oracle (tests/oracle.py).
+
+Norm for single steps: elementwise |a - b| <= 1e-12 |b| + 2 E, where E is the derived rounding-error
+bound of the double-precision step at that input (codegen.error_bound with u = 2^-53): a result that is
+not determined to 1e-12 by double arithmetic itself (s cancelling to ~0 ahead of a steep tanh, by
+construction in a fifth of the cases) is judged against what double arithmetic can determine. Both
+sides' orders of evaluation have first-order bounds of that size, hence the factor 2 (one per side).
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import oracle
+from conftest import PAPER, ROOT
+from codegen.error_bound import running_error_bound
+from codegen.functions import closed_loop_rhs, controller_step
+from codegen.loader import CController
+from derivation import symbols as S
+from derivation.control_law import TS, controller_step as sym_step
+from derivation.params import load_params
+from simulation.sil import run_sil
+from test_codegen_equivalence import _args, random_inputs
+
+PRM = oracle.load(PAPER)
+GAIN_NAMES = ("lambda_s", "gamma0", "gamma1", "gamma2", "h1", "h2", "eps_v", "ts")
+
+
+def oracle_step(z: np.ndarray, regressor="paper", discretization="euler") -> np.ndarray:
+    g = dict(zip(GAIN_NAMES, z[12:20]))
+    v, s, p, G = oracle.step(*z[:5], z[5:8], z[8:12], g, regressor, discretization)
+    return np.array([v, s, *p, *G])
+
+
+def wide_inputs(n: int, seed: int) -> np.ndarray:
+    """random_inputs with |x| up to 1e3 and, for a fifth of them, all estimates exactly zero."""
+    z = random_inputs(n, seed)
+    z[::5, 5:12] = 0.0
+    return z
+
+
+def rel(a, b, floor):
+    return np.abs(a - b) / np.maximum(np.abs(b), floor)
+
+
+def double_bounds(z_all: np.ndarray, regressor="paper", discretization="euler") -> np.ndarray:
+    cols = [z_all[:, i:i + 1] for i in range(5)] + [z_all[:, 5:8], z_all[:, 8:12]] + \
+           [z_all[:, i:i + 1] for i in range(12, 20)]
+    _, E = running_error_bound(controller_step(regressor, discretization), cols, unit=2.0**-53, eta=2.0**-1075,
+                               libm_units=4.0)
+    return E
+
+
+def close(a, b, E, rtol=1e-12) -> bool:
+    return bool(np.all(np.abs(a - b) <= rtol * np.abs(b) + 2 * E))
+
+
+def test_generated_double_vs_oracle():
+    lib = CController(ROOT / "generated" / "c")
+    z_all = wide_inputs(10_000, 11)
+    loose = 0
+    for z, E in zip(z_all, double_bounds(z_all)):
+        rc, y = lib.step_vector(z)
+        ref = oracle_step(z)
+        assert rc == 0 and close(y, ref, E), (z, y, ref, E)
+        loose += not close(y, ref, 0 * E)
+    assert loose < 0.05 * len(z_all)     # the rounding allowance matters only in the ill-conditioned cases
+
+
+def test_generated_single_vs_oracle():
+    """Float C within the derived running-error bound of the oracle's (double) value, +1e-12 relative."""
+    lib = CController(ROOT / "generated" / "c_f32")
+    z_all = wide_inputs(10_000, 12).astype(np.float32).astype(np.float64)
+    f = controller_step("paper", "euler")
+    cols = [z_all[:, i:i + 1] for i in range(5)] + [z_all[:, 5:8], z_all[:, 8:12]] + \
+           [z_all[:, i:i + 1] for i in range(12, 20)]
+    _, bounds = running_error_bound(f, cols)
+    checked = 0
+    for z, bound in zip(z_all, bounds):
+        rc, y = lib.step_vector(z)
+        if rc == 5:
+            continue
+        ref = oracle_step(z)
+        assert rc == 0 and np.all(np.abs(y - ref) <= bound + 1e-12 * np.abs(ref)), (z, y, ref, bound)
+        checked += 1
+    assert checked > 9_500
+
+
+@pytest.mark.parametrize("regressor,discretization", [("paper", "euler"), ("reference", "exact")])
+def test_sympy_law_vs_oracle(regressor, discretization):
+    step = sym_step(regressor, discretization)
+    syms = [S.x1, S.x2, S.x1d, S.x2d, S.x2d_dot, *S.p_hat, *S.g_hat, S.lambda_s, S.gamma0, S.gamma1, S.gamma2,
+            S.h1, S.h2, S.eps_v, TS]
+    from sympy.codegen.cfunctions import expm1
+    f = sp.lambdify(syms, [step.law.v, step.law.s, *step.p_hat_next, *step.g_hat_next],
+                    modules=[{"expm1": np.expm1}, "math"])
+    del expm1
+    z_all = random_inputs(2_000, 13)
+    for z, E in zip(z_all, double_bounds(z_all, regressor, discretization)):
+        got = np.array(f(*z))
+        assert close(got, oracle_step(z, regressor, discretization), E)
+
+
+@pytest.mark.parametrize("plant", ["linear", "nonlinear"])
+@pytest.mark.parametrize("regressor", ["paper", "reference"])
+def test_casadi_closed_loop_rhs_vs_oracle(plant, regressor):
+    rhs = closed_loop_rhs(load_params(PAPER), plant, regressor)
+    rng = np.random.default_rng(14)
+    for _ in range(500):
+        t = rng.uniform(0, 20)
+        X = np.concatenate([rng.uniform(-3, 3, 2), rng.uniform(-2, 2, 3), rng.uniform(0, 2, 4)])
+        got = np.ravel(np.array(rhs(t, X), dtype=float))
+        ref = oracle.closed_loop_rhs(PRM, t, X, plant, regressor)
+        assert np.all(rel(got, ref, 1e-6) <= 1e-12), (t, X, got, ref)
+
+
+@pytest.fixture(scope="module")
+def paper_runs():
+    params = load_params(PAPER)
+    return params, run_sil(params, "double"), oracle.simulate_sampled(PRM)
+
+
+KEYS = ("x1", "x2", "v", "s", "p_hat", "g_hat")
+
+
+def max_diff(a: dict, b: dict, mask=slice(None)) -> dict:
+    return {k: float(np.max(np.abs(np.asarray(a[k])[mask] - np.asarray(b[k])[mask]))) for k in KEYS}
+
+
+def test_sil_double_matches_oracle_without_chattering():
+    """Section 5 with x1(0) = y_d(0) = 1 rad (the loop never chatters): 1e-9 on every signal over 20 s."""
+    params = load_params(PAPER)
+    params = dataclasses.replace(params, initial=dataclasses.replace(params.initial, x1=1.0))
+    prm = copy.deepcopy(PRM)
+    prm["initial"]["x1"] = 1.0
+    sil, ref = run_sil(params, "double"), oracle.simulate_sampled(prm)
+    assert len(sil["t"]) == len(ref["t"]) == 20_000
+    assert all(d <= 1e-9 for d in max_diff(sil, ref).values()), max_diff(sil, ref)
+
+
+def test_sil_double_matches_oracle_paper_scenario(paper_runs):
+    """Section 5 as printed (x1(0) = 3 rad). The 1 kHz loop chatters for t in about [0.05, 0.25] s and is
+    chaotic there: the oracle run against itself with x1(0) moved by one ulp differs by ~6e-5 rad. So:
+    1e-9 before the chattering and after the loop has contracted again (t >= 8 s), the final state to
+    1e-12, and in between no more than twice the oracle's own one-ulp sensitivity."""
+    _, sil, ref = paper_runs
+    t = ref["t"]
+    assert all(d <= 1e-9 for d in max_diff(sil, ref, t < 0.05).values())
+    assert all(d <= 1e-9 for d in max_diff(sil, ref, t >= 8.0).values()), max_diff(sil, ref, t >= 8.0)
+    assert np.max(np.abs(sil["x_final"] - ref["x_final"])) <= 1e-12
+    prm = copy.deepcopy(PRM)
+    prm["initial"]["x1"] = float(np.nextafter(3.0, 4.0))
+    ulp = oracle.simulate_sampled(prm, horizon=1.0)
+    n = len(ulp["t"])
+    own = max_diff(ulp, {k: np.asarray(ref[k])[:n] for k in KEYS})
+    gap = max_diff({k: np.asarray(sil[k])[:n] for k in KEYS}, {k: np.asarray(ref[k])[:n] for k in KEYS})
+    assert own["x1"] > 1e-6                         # the sensitivity is real, not an artefact
+    assert all(gap[k] <= 2 * own[k] for k in ("x1", "x2", "p_hat", "g_hat")), (gap, own)
+
+
+@pytest.mark.parametrize("plant,regressor,discretization", [("nonlinear", "reference", "exact"),
+                                                            ("linear", "reference", "euler")])
+def test_sil_variants_match_oracle(plant, regressor, discretization):
+    """The harness runs any variant (generated on demand); started on the reference, 5 s, 1e-9."""
+    params = load_params(PAPER)
+    params = dataclasses.replace(params, initial=dataclasses.replace(params.initial, x1=1.0))
+    prm = copy.deepcopy(PRM)
+    prm["initial"]["x1"] = 1.0
+    sil = run_sil(params, "double", plant, regressor, discretization, horizon=5.0)
+    ref = oracle.simulate_sampled(prm, plant, regressor, discretization, horizon=5.0)
+    for key in ("x1", "x2", "v", "p_hat", "g_hat"):
+        assert np.max(np.abs(np.asarray(sil[key]) - np.asarray(ref[key]))) <= 1e-9, key
+
+
+def test_sil_single_within_tolerance(paper_runs):
+    """Float C in the loop vs double C: the states within 1e-3 over the run, everything within 1e-4
+    once the sampled loop's chattering transient (t < 0.25 s at 1 kHz, see the notes) is over."""
+    params, sil, _ = paper_runs
+    single = run_sil(params, "single")
+    assert np.max(np.abs(single["x1"] - sil["x1"])) <= 1e-3
+    late = sil["t"] >= 0.5
+    for key in ("x1", "x2", "v", "p_hat", "g_hat"):
+        assert np.max(np.abs(np.asarray(single[key])[late] - np.asarray(sil[key])[late])) <= 1e-4, key

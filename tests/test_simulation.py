@@ -1,0 +1,93 @@
+"""make simulate: Section 5 reproduced, Theorem 1 along the trajectories, figures and summary."""
+from __future__ import annotations
+
+import json
+
+import matplotlib.image
+import numpy as np
+import pytest
+
+from conftest import mutate_params, run_module
+from derivation.params import load_params
+from simulation.metrics import theorem1_along
+
+FIGURES = ["fig2_angle", "fig3_velocity", "fig4_angle_error", "fig5_velocity_error", "fig6_control",
+           "faults", "estimates"]
+
+
+@pytest.fixture(scope="module")
+def summary(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sim")
+    res = run_module("simulation", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    assert "| linear | paper |" in res.stdout
+    return out, json.loads((out / "summary.json").read_text())
+
+
+def test_four_rows_both_controllers(summary):
+    _, s = summary
+    assert [(r["plant"], r["regressor"]) for r in s["runs"]] == [
+        ("linear", "paper"), ("linear", "reference"), ("nonlinear", "paper"), ("nonlinear", "reference")]
+    for r in s["runs"]:
+        for ctl in ("continuous", "sampled"):
+            m = r[ctl]
+            assert m["window_s"] == [pytest.approx(10.0, abs=1e-3), pytest.approx(20.0, abs=2e-3)]
+            for key in ("rms_e1", "max_e1", "max_v", "t_enter_band", "limsup_s", "theorem1_bound_s"):
+                assert np.isfinite(m[key]), key
+
+
+def test_tracking_band_and_theorem_bound(summary):
+    """After the transient |e1| stays within 0.1 rad, and lim sup |s| is inside Theorem 1's bound (23)."""
+    _, s = summary
+    for r in s["runs"]:
+        for ctl in ("continuous", "sampled"):
+            m = r[ctl]
+            assert m["max_e1"] <= 0.1 and m["rms_e1"] <= 0.05, (r["plant"], r["regressor"], ctl)
+            assert m["t_enter_band"] <= 5.0
+            assert m["limsup_s"] <= m["theorem1_bound_s"]
+            assert m["max_v"] < 100.0
+
+
+def test_theorem1_holds_for_corrected_regressor(summary):
+    """With the reference regressor p is constant and V2(t) <= e^{-mu1 t}[V2(0) - mu2/mu1] + mu2/mu1 is proved."""
+    _, s = summary
+    lin = next(r for r in s["runs"] if r["plant"] == "linear" and r["regressor"] == "reference")
+    th = lin["continuous"]["theorem1"]["corrected"]
+    assert th["holds"] and th["max_excess"] <= 0 and th["V2_final"] <= th["bound_final"]
+    paper = next(r for r in s["runs"] if r["plant"] == "linear" and r["regressor"] == "paper")
+    assert {"corrected", "as_printed"} <= set(paper["continuous"]["theorem1"])   # reported, not asserted
+
+
+def test_theorem_check_can_fail(paper_params):
+    """The check is not vacuous: a trajectory whose V2 does not decay is flagged."""
+    t = np.linspace(0, 5, 501)
+    run = {"t": t, "s": np.full_like(t, 3.0), "p_hat": np.zeros((501, 3)), "g_hat": np.zeros((501, 4))}
+    assert not theorem1_along(paper_params, run, "reference")["corrected"]["holds"]
+
+
+def test_single_precision_within_tolerance(summary):
+    _, s = summary
+    d = s["single_vs_double"]
+    assert d["within_tolerance"] and d["x1_run"] <= 1e-3 and max(d["after"].values()) <= 1e-4
+
+
+def test_figures_are_valid(summary):
+    out, s = summary
+    assert sorted(s["figures"]) == sorted(f"figures/{n}.{e}" for n in FIGURES for e in ("png", "svg"))
+    for name in FIGURES:
+        png = out / "figures" / f"{name}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        img = matplotlib.image.imread(png)
+        assert img.ndim == 3 and img.shape[0] > 200 and img.shape[1] > 400
+        assert img[..., :3].std() > 0.05          # not a blank canvas
+        svg = (out / "figures" / f"{name}.svg").read_text()
+        assert "<svg" in svg and "time t [s]" in svg
+    md = (out / "summary.md").read_text()
+    assert md.count("\n| linear |") == 2 and md.count("\n| nonlinear |") == 2
+
+
+def test_bad_params_exit_2(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(mutate_params("simulation", "ts", "-1.0"))
+    res = run_module("simulation", "--params", str(bad), "--out", str(tmp_path / "o"))
+    assert res.returncode == 2 and "simulation.ts" in res.stderr and not (tmp_path / "o").exists()
