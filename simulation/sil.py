@@ -29,13 +29,15 @@ def variant(params: Params, regressor: str | None = None, discretization: str | 
                                                              discretization or c.discretization))
 
 
-def controller_library(params: Params, precision: str = "double") -> CController:
-    """Generate (if needed) and compile the C controller of exactly this params' variant."""
+def controller_library(params: Params, precision: str = "double", cflags: tuple[str, ...] = ()) -> CController:
+    """Generate (if needed) and compile the C controller of exactly this params' variant.
+
+    ``cflags`` are added to the loader's compile flags (e.g. sanitizers)."""
     files = render_tree(params)
     folder = BUILD / tree_digest(files)[:16]
     if not (folder / FOLDER[precision] / "pam_ftc.c").exists():
         write_tree(files, folder)
-    return CController(folder / FOLDER[precision], build_dir=BUILD / "lib")
+    return CController(folder / FOLDER[precision], build_dir=BUILD / "lib", extra_flags=cflags)
 
 
 def reference(params: Params, t: float) -> tuple[float, float, float]:
@@ -45,14 +47,15 @@ def reference(params: Params, t: float) -> tuple[float, float, float]:
 
 
 def run_sil(params: Params, precision: str = "double", plant: str = "linear", regressor: str | None = None,
-            discretization: str | None = None, horizon: float | None = None, substeps: int = 4) -> dict:
+            discretization: str | None = None, horizon: float | None = None, substeps: int = 4,
+            cflags: tuple[str, ...] = ()) -> dict:
     """The sampled-data closed loop with the generated C in it.
 
     At t_k = k*ts: the C step reads x(t_k) and the reference at t_k, returns v_k (recorded with s_k
     and the estimates it used), and v_k is held while `substeps` RK4 steps carry the plant to t_k + ts.
     """
     params = variant(params, regressor, discretization)
-    ctl = controller_library(params, precision)
+    ctl = controller_library(params, precision, cflags)
     ts = params.simulation.ts
     n = round((horizon if horizon is not None else params.simulation.horizon) / ts)
     step_plant = plant_sample_step(plant_rhs(params, plant), ts, substeps)
