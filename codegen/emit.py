@@ -22,6 +22,7 @@ import numpy as np
 
 from derivation.params import Params
 
+from . import portable_math as pm
 from .functions import controller_step
 from .layout import GAINS, INPUT, OUTPUT, STATE, STEP_INPUTS, STEP_OUTPUTS
 
@@ -36,6 +37,7 @@ class Precision:
     name: str        # "double" | "single"
     ctype: str       # "double" | "float"
     fsuffix: str     # libm suffix: "" | "f"
+    tanh: str        # the tanh the core calls: libm's, or the portable pam_ftc_tanhf
 
     def literal(self, x: float) -> str:
         """A C literal of this precision: shortest text that rounds back to the same value."""
@@ -47,10 +49,11 @@ class Precision:
         return text + ("f" if self.ctype == "float" else "")
 
 
-PRECISIONS = {"double": Precision("double", "double", ""), "single": Precision("single", "float", "f")}
+PRECISIONS = {"double": Precision("double", "double", "", "tanh"),
+              "single": Precision("single", "float", "f", "pam_ftc_tanhf")}
 
 _UNARY = {"NEG": "-{0}", "SQ": "{0}*{0}", "TWICE": "{0} + {0}", "INV": "{one}/{0}",
-          "SQRT": "sqrt{f}({0})", "FABS": "fabs{f}({0})", "TANH": "tanh{f}({0})", "EXP": "exp{f}({0})",
+          "SQRT": "sqrt{f}({0})", "FABS": "fabs{f}({0})", "TANH": "{tanh}({0})", "EXP": "exp{f}({0})",
           "EXPM1": "expm1{f}({0})", "LOG": "log{f}({0})", "SIN": "sin{f}({0})", "COS": "cos{f}({0})",
           "TAN": "tan{f}({0})", "ATAN": "atan{f}({0})", "SINH": "sinh{f}({0})", "COSH": "cosh{f}({0})",
           "NOT": "!{0} ? {one} : {zero}",
@@ -102,7 +105,8 @@ def core_statements(f: ca.Function, prec: Precision) -> tuple[list[str], list[st
             if op == "CONSTPOW":
                 args[1] = f"w{a[1]}"
             used.add(r[0])
-            lines.append(f"w{r[0]} = " + table[op].format(*args, f=prec.fsuffix, one=one, zero=zero) + ";")
+            lines.append(f"w{r[0]} = " + table[op].format(*args, f=prec.fsuffix, one=one, zero=zero,
+                                                          tanh=prec.tanh) + ";")
         else:
             raise NotImplementedError(f"CasADi operation OP_{op} has no C printer in codegen/emit.py")
     return [f"w{i}" for i in sorted(used)], lines
@@ -131,6 +135,12 @@ def context(params: Params, precision: str) -> dict:
         "input": INPUT, "output": OUTPUT, "step_outputs": STEP_OUTPUTS,
         "n_res": sum(m.size for m in STEP_OUTPUTS), "temps": temps, "core": lines,
         "n_instructions": f.n_instructions(), "zero": prec.literal(0.0),
+        "portable_tanh": prec.tanh == "pam_ftc_tanhf" and any("pam_ftc_tanhf" in x for x in lines),
+        "pm": {"small": prec.literal(pm.SMALL), "saturate": prec.literal(pm.SATURATE),
+               "poly": [prec.literal(c) for c in pm.TANH_POLY], "inv_ln2": prec.literal(pm.INV_LN2),
+               "ln2_hi": prec.literal(pm.LN2_HI), "ln2_lo": prec.literal(pm.LN2_LO),
+               "taylor": [prec.literal(c) for c in pm.EXP_TAYLOR], "pow2": [prec.literal(c) for c in pm.POW2],
+               "half": prec.literal(0.5), "two": prec.literal(2.0), "max_ulp": f"{pm.TANH_MAX_ULP:g}"},
     }
 
 

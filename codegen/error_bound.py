@@ -24,7 +24,7 @@ import numpy as np
 
 UNIT_SINGLE = 2.0**-24
 ETA_SINGLE = 2.0**-150
-LIBM_UNITS = 8.0   # 4 ulp; glibc documents <= 2 ulp for tanhf/expm1f on x86-64 (newlib: see PIL)
+LIBM_UNITS = 8.0   # 4 ulp: covers pam_ftc_tanhf (< 2 ulp, exhaustive) and glibc expm1f (<= 2 ulp documented)
 
 _OPS = {getattr(ca, k): k[3:] for k in dir(ca) if k.startswith("OP_")}
 

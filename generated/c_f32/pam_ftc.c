@@ -21,6 +21,65 @@
 #define PAM_FTC_RES_G_HAT_NEXT 5  /* 4 values */
 #define PAM_FTC_N_RES 9
 
+/* tanh in float with only + - * /, float<->int conversion and a table of powers of two, so that every
+ * IEEE-754 target computes the same bits (libm tanhf differs between newlib and glibc). Error < 2 ulp
+ * for every float input, established by exhaustion (tests/c/tanhf_exhaustive.c). Odd; tanh(+-inf) = +-1;
+ * NaN in, NaN out. Constants: codegen/portable_math.py. */
+static const pam_ftc_real pam_ftc_pow2[28] = {
+    1.0f,
+    2.0f,
+    4.0f,
+    8.0f,
+    16.0f,
+    32.0f,
+    64.0f,
+    128.0f,
+    256.0f,
+    512.0f,
+    1024.0f,
+    2048.0f,
+    4096.0f,
+    8192.0f,
+    16384.0f,
+    32768.0f,
+    65536.0f,
+    131072.0f,
+    262144.0f,
+    524288.0f,
+    1048576.0f,
+    2097152.0f,
+    4194304.0f,
+    8388608.0f,
+    16777216.0f,
+    33554432.0f,
+    67108864.0f,
+    134217728.0f
+};
+
+static pam_ftc_real pam_ftc_tanhf(pam_ftc_real x)
+{
+    pam_ftc_real a = (x < 0.0f) ? -x : x;
+    pam_ftc_real r;
+    if (x != x) {
+        return x;
+    }
+    if (a < 0.550000012f) {
+        pam_ftc_real z = a*a;
+        r = a + a*z*(-0.333333194f + z*(0.133326992f + z*(-0.05386509f + z*(0.0211273003f + z*-0.00635658717f))));
+    } else if (a < 9.0625f) {
+        pam_ftc_real y = a + a;
+        int k = (int)(y*1.44269502f + 0.5f);
+        pam_ftc_real kf = (pam_ftc_real)k;
+        pam_ftc_real q = (y - kf*0.693145752f) - kf*1.42860677e-06f;
+        pam_ftc_real e = 1.0f + q*(1.0f + q*(0.5f + q*(0.166666672f + q*(0.0416666679f
+            + q*(0.00833333377f + q*(0.00138888892f + q*0.000198412701f))))));
+        r = 1.0f - 2.0f/(e*pam_ftc_pow2[k] + 1.0f);
+    } else {
+        r = 1.0f;
+    }
+    return (x < 0.0f) ? -r : r;
+}
+
 /* The numeric core: CasADi's instruction list of the step (105 instructions),
  * printed in single precision. Reads the estimates at the start of the sample. */
 static void pam_ftc_core(const pam_ftc_input *in, const pam_ftc_state *st,
@@ -61,7 +120,7 @@ static void pam_ftc_core(const pam_ftc_input *in, const pam_ftc_state *st,
     w16 = g->eps_v;
     w16 = w15/w16;
     w16 = w16*w7;
-    w16 = tanhf(w16);
+    w16 = pam_ftc_tanhf(w16);
     w7 = w7*w16;
     w7 = w0 + w7;
     w7 = w7 + w11;
