@@ -7,7 +7,7 @@ PY      := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 PARAMS  ?= params/paper.toml
 
-.PHONY: all verify regenerate simulate check-generated test clean distclean help
+.PHONY: all verify regenerate simulate check-generated firmware pil fuzz cppcheck test clean distclean help
 
 all: verify regenerate simulate  ## the main job: verify the paper, regenerate the C, simulate Section 5
 
@@ -29,6 +29,20 @@ regenerate: $(STAMP)  ## generate the controller's C into generated/c and genera
 
 simulate: $(STAMP)  ## Section 5 reproduced: build/figures/, build/summary.json and summary.md
 	$(PY) -m simulation --params $(PARAMS)
+
+# Cortex-M4F cross build and processor-in-the-loop on QEMU (Debian: gcc-arm-none-eabi
+# libnewlib-arm-none-eabi qemu-system-arm); the commands say how to install what is missing.
+firmware: $(STAMP)  ## cross-build generated/c_f32 for the Cortex-M4F; size/stack report in build/firmware/
+	$(PY) -m firmware build
+
+pil: $(STAMP)  ## processor-in-the-loop on an emulated Cortex-M4: bit-exactness and instructions per step
+	$(PY) -m firmware pil
+
+fuzz: $(STAMP)  ## libFuzzer over pam_ftc_step, both builds, >= 10^6 executions each (clang, libclang-rt-14-dev)
+	$(PY) fuzz/run.py
+
+cppcheck: $(STAMP)  ## cppcheck --enable=all with the MISRA addon over generated/ (0 errors)
+	$(PY) tools/cppcheck_report.py
 
 check-generated: $(STAMP)  ## fail (with the diff) if generated/ differs from what the generators write
 	$(PY) -m derivation --quiet --check --params $(PARAMS)

@@ -82,7 +82,6 @@ def closed_loop_rhs(params: Params, plant: str = "linear", regressor: str | None
     t = ca.SX.sym("t")
     X = ca.SX.sym("X", 9)
     sig = section5_signals(params)
-    vals = scenario_values(params)
     g = params.gains
     mapping = {S.t: t, S.x1: X[0], S.x2: X[1], **{S.p_hat[i]: X[2 + i] for i in range(3)},
                **{S.g_hat[i]: X[5 + i] for i in range(4)}}
@@ -93,13 +92,7 @@ def closed_loop_rhs(params: Params, plant: str = "linear", regressor: str | None
     tr = Translator(mapping)
     tr.symbols[S.v] = tr(law.v.subs(ref).subs(gains))                     # (18), then the faults (6):
     tr.symbols[S.u] = tr(eq6_faulty_input(S.v).subs({S.rho: sig.rho, S.phi: sig.phi}))
-    if plant == "linear":
-        x2_dot = eq7_state_space(vals.omega1, vals.omega2, sig.d_s)[1].subs({S.rho: sig.rho, S.phi: sig.phi})
-    else:
-        ph = params.physical
-        d = -ph.J * sig.d_s - ph.b_v * S.x2          # d_s = -(b_v/J) x2 - d/J, the derived (5)
-        x2_dot = nonlinear_x2_dot(S.x1, S.x2, S.u, S.d).subs(physical_subs(params)).subs(S.d, d)
-    xdot = ca.vertcat(X[1], tr(x2_dot), tr(law.p_hat_dot.subs(ref).subs(gains)),
+    xdot = ca.vertcat(X[1], tr(_plant_x2_dot(params, plant)), tr(law.p_hat_dot.subs(ref).subs(gains)),
                       tr(law.g_hat_dot.subs(ref).subs(gains)))
     return ca.Function(f"pam_ftc_closed_loop_{plant}", [t, X], [ca.cse(xdot)], ["t", "X"], ["X_dot"])
 
@@ -107,11 +100,16 @@ def closed_loop_rhs(params: Params, plant: str = "linear", regressor: str | None
 def rk4_step(rhs: ca.Function, h: float) -> ca.Function:
     """One classical RK4 step of length h of an (t, X) -> X_dot Function, from plain SX."""
     t, X = ca.SX.sym("t"), ca.SX.sym("X", rhs.size1_in(1))
-    k1 = rhs(t, X)
-    k2 = rhs(t + h / 2, X + h / 2 * k1)
-    k3 = rhs(t + h / 2, X + h / 2 * k2)
-    k4 = rhs(t + h, X + h * k3)
-    return ca.Function(rhs.name() + "_rk4", [t, X], [X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)], ["t", "X"], ["X_next"])
+    return ca.Function(rhs.name() + "_rk4", [t, X], [_rk4(lambda tt, xx: rhs(tt, xx), t, X, h)], ["t", "X"], ["X_next"])
+
+
+def _rk4(f, t, x, h):
+    """One classical RK4 step of x' = f(t, x): stages at t, t + h/2, t + h/2, t + h."""
+    k1 = f(t, x)
+    k2 = f(t + h / 2, x + h / 2 * k1)
+    k3 = f(t + h / 2, x + h / 2 * k2)
+    k4 = f(t + h, x + h * k3)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 def plant_rhs(params: Params, plant: str = "linear") -> ca.Function:
@@ -120,16 +118,24 @@ def plant_rhs(params: Params, plant: str = "linear") -> ca.Function:
         raise ValueError(f"plant must be one of {PLANTS}, got {plant!r}")
     t, x, v = ca.SX.sym("t"), ca.SX.sym("x", 2), ca.SX.sym("v")
     sig = section5_signals(params)
-    vals = scenario_values(params)
     tr = Translator({S.t: t, S.x1: x[0], S.x2: x[1], S.v: v})
     tr.symbols[S.u] = tr(eq6_faulty_input(S.v).subs({S.rho: sig.rho, S.phi: sig.phi}))
+    return ca.Function(f"pam_ftc_plant_{plant}", [t, x, v], [ca.vertcat(x[1], tr(_plant_x2_dot(params, plant)))],
+                       ["t", "x", "v"], ["x_dot"])
+
+
+def _plant_x2_dot(params: Params, plant: str) -> sp.Expr:
+    """x2_dot of plant (7) or of (1)-(4) in x1, x2, t and the applied input u (or v for (7)).
+
+    The nonlinear plant's external disturbance d is chosen so that both share d_s: the derived (5)
+    has d_s = -(b_v/J) x2 - d/J, so d = -J d_s - b_v x2, and the plants differ by exactly (5)'s remainder.
+    """
+    sig, vals = section5_signals(params), scenario_values(params)
     if plant == "linear":
-        x2_dot = eq7_state_space(vals.omega1, vals.omega2, sig.d_s)[1].subs({S.rho: sig.rho, S.phi: sig.phi})
-    else:
-        ph = params.physical
-        d = -ph.J * sig.d_s - ph.b_v * S.x2          # d_s = -(b_v/J) x2 - d/J, the derived (5)
-        x2_dot = nonlinear_x2_dot(S.x1, S.x2, S.u, S.d).subs(physical_subs(params)).subs(S.d, d)
-    return ca.Function(f"pam_ftc_plant_{plant}", [t, x, v], [ca.vertcat(x[1], tr(x2_dot))], ["t", "x", "v"], ["x_dot"])
+        return eq7_state_space(vals.omega1, vals.omega2, sig.d_s)[1].subs({S.rho: sig.rho, S.phi: sig.phi})
+    ph = params.physical
+    d = -ph.J * sig.d_s - ph.b_v * S.x2
+    return nonlinear_x2_dot(S.x1, S.x2, S.u, S.d).subs(physical_subs(params)).subs(S.d, d)
 
 
 def plant_sample_step(rhs: ca.Function, ts: float, substeps: int) -> ca.Function:
@@ -140,10 +146,5 @@ def plant_sample_step(rhs: ca.Function, ts: float, substeps: int) -> ca.Function
     t0, x0, v = ca.SX.sym("t"), ca.SX.sym("x", 2), ca.SX.sym("v")
     h, x = ts / substeps, x0
     for j in range(substeps):
-        t = t0 + j * h
-        k1 = rhs(t, x, v)
-        k2 = rhs(t + h / 2, x + h / 2 * k1, v)
-        k3 = rhs(t + h / 2, x + h / 2 * k2, v)
-        k4 = rhs(t + h, x + h * k3, v)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x = _rk4(lambda tt, xx: rhs(tt, xx, v), t0 + j * h, x, h)
     return ca.Function(rhs.name() + "_zoh", [t0, x0, v], [x], ["t", "x", "v"], ["x_next"])

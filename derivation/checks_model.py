@@ -6,7 +6,7 @@ import sympy as sp
 from . import symbols as S
 from .checks import Check, Context, check, compare, is_zero, tex
 from .control_law import eq8_error_dynamics, eq9_s_dot
-from .model import (eq1_theta_ddot, eq2_3_pressures, eq2_3_valve_voltages, eq4_forces, eq5_linearize, eq5_printed, eq7_printed,
+from .model import (eq2_3_pressures, eq4_forces, eq5_linearize, eq5_printed, eq7_printed,
                     eq7_state_space)
 
 
@@ -32,7 +32,7 @@ def eq1_sign_convention(ctx: Context):
 @check
 def eq2_3_valves(ctx: Context):
     """Eqs (2)-(3): the antagonistic valve pair; the pressure difference carries c_u, not u0."""
-    (P1, P2), (u_l, u_r) = eq2_3_pressures(), eq2_3_valve_voltages()
+    P1, P2 = eq2_3_pressures()
     diff_ok = is_zero(P1 - P2 - 2 * S.c0 * S.c_u * S.u) and is_zero(P1 + P2 - 2 * S.c0 * S.u0)
     yield Check("2-3", "P1 = c0 (u0 + c_u u), P2 = c0 (u0 - c_u u): u moves the pressures in opposite directions",
                 "verified" if diff_ok else "erratum",

@@ -11,9 +11,9 @@ from .checks import Check, Context, check, compare, is_zero, tex
 from .control_law import control_law, eq21_22_sampled_update
 from .lyapunov import (KAPPA_PRINTED, G_vec, dot, eq13_p, eq13_p_printed, eq16_split, eq17_G_w,
                        eq24_lines, eq27_printed_lines, eq27_V2_dot_bound, eq28_29_lines, eq30_bound,
-                       kappa, lemma1_argmax, lemma1_at_argmax, lemma1_kappa, p_dot_vec, p_vec,
+                       kappa, lemma1_at_argmax, lemma1_kappa, p_vec,
                        theorem1_bound_printed, theorem1_comparison)
-from .scenario import eq14_lambdas, rho_of_t
+from .scenario import eq14_lambdas
 
 RNG_SEED = 20261212   # dense sampling is reproducible: the same points on every run
 SAMPLES = 200_000

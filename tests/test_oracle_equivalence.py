@@ -24,7 +24,7 @@ from derivation import symbols as S
 from derivation.control_law import TS, controller_step as sym_step
 from derivation.params import load_params
 from simulation.sil import run_sil
-from test_codegen_equivalence import _args, random_inputs
+from test_codegen_equivalence import random_inputs
 
 PRM = oracle.load(PAPER)
 GAIN_NAMES = ("lambda_s", "gamma0", "gamma1", "gamma2", "h1", "h2", "eps_v", "ts")

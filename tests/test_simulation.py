@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from conftest import mutate_params, run_module
-from derivation.params import load_params
 from simulation.metrics import theorem1_along
 
 FIGURES = ["fig2_angle", "fig3_velocity", "fig4_angle_error", "fig5_velocity_error", "fig6_control",
