@@ -7,7 +7,7 @@ PY      := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 PARAMS  ?= params/paper.toml
 
-.PHONY: all verify regenerate simulate check-generated firmware pil fuzz cppcheck test clean distclean help
+.PHONY: all verify regenerate simulate campaign check-generated firmware pil fuzz cppcheck test clean distclean help
 
 all: verify regenerate simulate  ## the main job: verify the paper, regenerate the C, simulate Section 5
 
@@ -29,6 +29,9 @@ regenerate: $(STAMP)  ## generate the controller's C into generated/c and genera
 
 simulate: $(STAMP)  ## Section 5 reproduced: build/figures/, build/summary.json and summary.md
 	$(PY) -m simulation --params $(PARAMS)
+
+campaign: $(STAMP)  ## fault campaigns on Dask: [campaign] scenarios, both regressors -> build/campaign/
+	$(PY) -m simulation.campaign --params $(PARAMS)
 
 # Cortex-M4F cross build and processor-in-the-loop on QEMU (Debian: gcc-arm-none-eabi
 # libnewlib-arm-none-eabi qemu-system-arm); the commands say how to install what is missing.

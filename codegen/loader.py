@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import os
 import shutil
 import subprocess
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -28,29 +30,40 @@ def _struct(name: str, members, real) -> type[ctypes.Structure]:
     return type(name, (ctypes.Structure,), {"_fields_": fields})
 
 
-def compile_shared(src_dir: Path, build_dir: Path = BUILD, extra_flags: tuple[str, ...] = ()) -> Path:
-    """gcc the folder's pam_ftc.c into a shared library; returns its path (cached by content)."""
+def compile_shared(src_dir: Path, build_dir: Path = BUILD, extra_flags: tuple[str, ...] = (),
+                   extra_sources: tuple[Path, ...] = ()) -> Path:
+    """gcc the folder's pam_ftc.c (+ extra sources) into a shared library; returns its path.
+
+    Cached by content; concurrent callers (e.g. Dask workers) each write a private temporary file
+    and rename it into place, so they never see a half-written library."""
     cc = shutil.which("gcc") or shutil.which("cc")
     if cc is None:
         raise RuntimeError("no C compiler (gcc) on PATH: install it, e.g. `apt-get install gcc`")
     src = Path(src_dir) / "pam_ftc.c"
     flags = [*CFLAGS, *extra_flags]
-    key = hashlib.sha256(src.read_bytes() + (Path(src_dir) / "pam_ftc.h").read_bytes()
+    sources = [src, *map(Path, extra_sources)]
+    key = hashlib.sha256(b"".join(p.read_bytes() for p in sources) + (Path(src_dir) / "pam_ftc.h").read_bytes()
                          + " ".join(flags).encode()).hexdigest()[:16]
     lib = Path(build_dir) / f"pam_ftc_{key}.so"
     if not lib.exists():
         lib.parent.mkdir(parents=True, exist_ok=True)
-        tmp = lib.with_suffix(".tmp.so")
-        subprocess.run([cc, *flags, "-I", str(src_dir), str(src), "-o", str(tmp), "-lm"], check=True,
-                       capture_output=True, text=True)
-        tmp.replace(lib)
+        fd, tmp = tempfile.mkstemp(prefix=lib.stem, suffix=".so", dir=lib.parent)
+        os.close(fd)
+        try:
+            subprocess.run([cc, *flags, "-I", str(src_dir), *map(str, sources), "-o", tmp, "-lm"], check=True,
+                           capture_output=True, text=True)
+            os.replace(tmp, lib)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
     return lib
 
 
 class CController:
     """The generated C controller of one build folder (generated/c or generated/c_f32)."""
 
-    def __init__(self, src_dir: Path, build_dir: Path = BUILD, extra_flags: tuple[str, ...] = ()):
+    def __init__(self, src_dir: Path, build_dir: Path = BUILD, extra_flags: tuple[str, ...] = (),
+                 extra_sources: tuple[Path, ...] = ()):
         header = (Path(src_dir) / "pam_ftc.h").read_text()
         self.single = "typedef float pam_ftc_real;" in header
         self.real = ctypes.c_float if self.single else ctypes.c_double
@@ -59,7 +72,7 @@ class CController:
         self.State = _struct("pam_ftc_state", STATE, self.real)
         self.Input = _struct("pam_ftc_input", INPUT, self.real)
         self.Output = _struct("pam_ftc_output", OUTPUT, self.real)
-        self.lib = ctypes.CDLL(str(compile_shared(src_dir, build_dir, extra_flags)))
+        self.lib = ctypes.CDLL(str(compile_shared(src_dir, build_dir, extra_flags, extra_sources)))
         P = ctypes.POINTER
         self.lib.pam_ftc_gains_default.argtypes = [P(self.Gains)]
         self.lib.pam_ftc_gains_default.restype = None

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import sympy as sp
 
 from . import symbols as S
@@ -211,7 +212,7 @@ def eq31_mu(eta, gamma0, gamma1, gamma2, h1, h2, eps_v, p_sq, G_sq, kappa_value,
 
     g_coef = 1/2 is the derived form; the paper prints g_coef = 1.
     """
-    mu1 = min(2 * eta * gamma0, h1 * gamma1, h2 * gamma2)
+    mu1 = np.minimum(np.minimum(2 * eta * gamma0, h1 * gamma1), h2 * gamma2)   # elementwise for arrays
     mu2 = kappa_value * eps_v + h1 / 2 * p_sq + g_coef * h2 * G_sq
     return mu1, mu2
 

@@ -109,6 +109,33 @@ class Controller:
     discretization: str
 
 
+RHO_PROFILES = ("exponential", "step", "intermittent", "drift")
+PHI_PROFILES = ("constant", "piecewise", "slow")
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """Fault campaigns: N scenarios drawn from these distributions (uniform on each [lo, hi]).
+
+    rho profiles, each within [rho_min, 1]: 'exponential' rho_min + (1 - rho_min) e^(-r t);
+    'step' 1 until a random time, then rho_min; 'intermittent' alternating 1 / rho_min with a random
+    period; 'drift' linear from 1 to rho_min over the horizon. phi profiles, |phi| <= phi_max:
+    'constant'; 'piecewise' redrawn every second; 'slow' phi_max sin(2 pi f t + c), f in [0.02, 0.2] Hz.
+    """
+    seed: int
+    scenarios: int
+    horizon: float
+    substeps: int
+    rho_min: float
+    rho_profiles: tuple[str, ...]
+    phi_max: float
+    phi_profiles: tuple[str, ...]
+    disturbance_scale: tuple[float, float]
+    x1_0: tuple[float, float]
+    x2_0: tuple[float, float]
+    omega_over_pi: tuple[float, float]
+
+
 @dataclass(frozen=True)
 class Params:
     """A validated scenario; ``sha256`` is the hash of the file's bytes (for generated banners)."""
@@ -120,6 +147,7 @@ class Params:
     disturbance: Disturbance
     simulation: Simulation
     controller: Controller
+    campaign: Campaign
     path: str
     sha256: str
 
@@ -130,6 +158,11 @@ def _positive(v: float) -> str | None:
 
 def _nonnegative(v: float) -> str | None:
     return None if v >= 0 else "must be >= 0"
+
+
+def _subset(values: tuple[str, ...], allowed: tuple[str, ...]) -> str | None:
+    bad = [v for v in values if v not in allowed]
+    return None if values and not bad else f"must be a non-empty list of {', '.join(map(repr, allowed))}"
 
 
 def _one_of(*choices: str) -> Callable[[str], str | None]:
@@ -152,11 +185,21 @@ _RULES: dict[tuple[str, str], Callable[[Any], str | None]] = {
     ("simulation", "horizon"): _positive,
     ("controller", "regressor"): _one_of("paper", "reference"),
     ("controller", "discretization"): _one_of("euler", "exact"),
+    ("campaign", "scenarios"): lambda v: None if v >= 1 else "must be >= 1",
+    ("campaign", "substeps"): lambda v: None if v >= 1 else "must be >= 1",
+    ("campaign", "horizon"): _positive,
+    ("campaign", "rho_min"): lambda v: None if 0 < v <= 1 else "must satisfy 0 < rho_min <= 1",
+    ("campaign", "phi_max"): _nonnegative,
+    ("campaign", "rho_profiles"): lambda v: _subset(v, RHO_PROFILES),
+    ("campaign", "phi_profiles"): lambda v: _subset(v, PHI_PROFILES),
+    **{("campaign", k): (lambda v: None if v[0] <= v[1] else "must be [lo, hi] with lo <= hi")
+       for k in ("disturbance_scale", "x1_0", "x2_0", "omega_over_pi")},
 }
 
 _SECTIONS = {
     "physical": Physical, "gains": Gains, "initial": Initial, "reference": Reference,
     "fault": Fault, "disturbance": Disturbance, "simulation": Simulation, "controller": Controller,
+    "campaign": Campaign,
 }
 
 
@@ -179,6 +222,10 @@ def _coerce(key: str, value: Any, annotation: str, path: Path) -> Any:
         if not isinstance(value, str):
             raise ParamsError(key, value, "must be a string", path)
         return value
+    if annotation == "tuple[str, ...]":
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise ParamsError(key, value, "must be a list of strings", path)
+        return tuple(value)
     if annotation.startswith("tuple"):
         n = annotation.count("float")
         if not isinstance(value, list) or len(value) != n:

@@ -74,11 +74,30 @@ def eq14_lambdas(params: Params, eta: float, regressor: str) -> tuple[float, flo
     reference acceleration -x2d_dot/eta (|x2d_dot| <= A omega^2) is lumped into lambda0 instead.
     """
     f, dist, ref = params.fault, params.disturbance, params.reference
-    phi_abs = max(abs(f.phi_min), abs(f.phi_max))
-    lam0 = phi_abs / f.rho_min + abs(dist.a_sgn) / eta
+    return eq14_lambdas_of(max(abs(f.phi_min), abs(f.phi_max)), f.rho_min, dist.a_sin, dist.a_sgn, eta,
+                           ref.amplitude, ref.omega, regressor)
+
+
+def eq14_lambdas_of(phi_abs, rho_min, a_sin, a_sgn, eta, amplitude, omega, regressor: str):
+    """Eq (14)'s lambda0, lambda1, lambda2 from the bounds of the faults and disturbance (arrays allowed)."""
+    lam0 = phi_abs / rho_min + np.abs(a_sgn) / eta
     if regressor == "paper":
-        lam0 += abs(ref.amplitude) * ref.omega**2 / eta
-    return lam0, abs(dist.a_sin) / eta, 0.0
+        lam0 = lam0 + np.abs(amplitude) * omega**2 / eta
+    return lam0, np.abs(a_sin) / eta, 0.0 * lam0
+
+
+def theorem1_s_bound(eta, omega1, gains, lam, beta, regressor: str):
+    """Theorem 1's bound (23) sqrt(2 eta mu2/mu1), derived mu2, for arrays of scenarios.
+
+    p = [lambda_s, omega1, -1]/eta ('reference') or [lambda_s, omega1, 0]/eta ('paper', with the
+    reference acceleration in lambda0); G = [lambda0, lambda1, lambda2, beta].
+    """
+    p3 = -1.0 / eta if regressor == "reference" else 0.0 * eta
+    p_sq = (gains.lambda_s / eta) ** 2 + (omega1 / eta) ** 2 + p3**2
+    G_sq = lam[0] ** 2 + lam[1] ** 2 + lam[2] ** 2 + beta**2
+    mu1, mu2 = eq31_mu(eta, gains.gamma0, gains.gamma1, gains.gamma2, gains.h1, gains.h2, gains.eps_v,
+                       p_sq, G_sq, float(lemma1_kappa()))
+    return np.sqrt(2 * eta * mu2 / mu1)
 
 
 def scenario_values(params: Params) -> ScenarioValues:
@@ -104,10 +123,10 @@ def scenario_values(params: Params) -> ScenarioValues:
         G = (*lam, beta)
         p_sq, G_sq = sum(x * x for x in p), sum(x * x for x in G)
         gains = (eta, g.gamma0, g.gamma1, g.gamma2, g.h1, g.h2, g.eps_v, p_sq, G_sq)
-        mu1, mu2 = eq31_mu(*gains, kappa)
-        _, mu2_printed = eq31_mu(*gains, float(KAPPA_PRINTED), g_coef=1.0)
-        bounds[regressor] = Bound(p, G, mu1, mu2, mu2_printed, math.sqrt(2 * eta * mu2 / mu1),
-                                  math.sqrt(2 * eta * mu2_printed / mu1))
+        mu1, mu2 = (float(m) for m in eq31_mu(*gains, kappa))
+        mu2_printed = float(eq31_mu(*gains, float(KAPPA_PRINTED), g_coef=1.0)[1])
+        bounds[regressor] = Bound(p, tuple(float(x) for x in G), mu1, mu2, mu2_printed,
+                                  math.sqrt(2 * eta * mu2 / mu1), math.sqrt(2 * eta * mu2_printed / mu1))
     return ScenarioValues(omega1, omega2, omega2_printed, eta, kappa, beta, phi_value(params), bounds)
 
 
@@ -123,10 +142,15 @@ class Section5Signals:
     d_s: sp.Expr
 
 
+def section5_disturbance(a_sin, a_sgn) -> sp.Expr:
+    """Section 5's disturbance (printed 'd_v', read as d_s): a_sin sin(x1) x2 + a_sgn sgn(x1 x2)."""
+    return a_sin * sp.sin(S.x1) * S.x2 + a_sgn * sp.sign(S.x1 * S.x2)
+
+
 def section5_signals(params: Params) -> Section5Signals:
     """y_d = A cos(omega t) differentiated by SymPy; rho(t); d_s = a_sin sin(x1) x2 + a_sgn sgn(x1 x2)."""
     ref, f, dist = params.reference, params.fault, params.disturbance
     yd = ref.amplitude * sp.cos(sp.Float(ref.omega) * S.t)
     rho = f.rho_inf + f.rho_amp * sp.exp(-f.rho_rate * S.t)
-    d_s = dist.a_sin * sp.sin(S.x1) * S.x2 + dist.a_sgn * sp.sign(S.x1 * S.x2)
+    d_s = section5_disturbance(dist.a_sin, dist.a_sgn)
     return Section5Signals(yd, sp.diff(yd, S.t), sp.diff(yd, S.t, 2), rho, phi_value(params), d_s)

@@ -29,7 +29,8 @@ def variant(params: Params, regressor: str | None = None, discretization: str | 
                                                              discretization or c.discretization))
 
 
-def controller_library(params: Params, precision: str = "double", cflags: tuple[str, ...] = ()) -> CController:
+def controller_library(params: Params, precision: str = "double", cflags: tuple[str, ...] = (),
+                       extra_sources: tuple[Path, ...] = ()) -> CController:
     """Generate (if needed) and compile the C controller of exactly this params' variant.
 
     ``cflags`` are added to the loader's compile flags (e.g. sanitizers)."""
@@ -37,7 +38,8 @@ def controller_library(params: Params, precision: str = "double", cflags: tuple[
     folder = BUILD / tree_digest(files)[:16]
     if not (folder / FOLDER[precision] / "pam_ftc.c").exists():
         write_tree(files, folder)
-    return CController(folder / FOLDER[precision], build_dir=BUILD / "lib", extra_flags=cflags)
+    return CController(folder / FOLDER[precision], build_dir=BUILD / "lib", extra_flags=cflags,
+                       extra_sources=extra_sources)
 
 
 def reference(params: Params, t: float) -> tuple[float, float, float]:
