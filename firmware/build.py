@@ -1,0 +1,178 @@
+"""`python -m firmware build`: cross-compile the controller for the Cortex-M4F and measure it."""
+from __future__ import annotations
+
+import json
+import statistics
+from pathlib import Path
+
+from . import analysis, inputs
+from .tools import (DEFAULT_SOURCE, HARNESS_FLAGS, SRC, Build, ToolError, compile_commands, qemu,
+                    require)
+
+STEP = "pam_ftc_step"
+
+
+def build_images(out: Path, source: Path = DEFAULT_SOURCE) -> dict:
+    """Compile and link: the controller object, the example firmware and the PIL harness."""
+    require(cross=True)
+    b = Build(out, source)
+    out.mkdir(parents=True, exist_ok=True)
+    ctl = b.controller()
+    start = b.startup()
+    example = b.link("example", [start, b.cc(SRC / "main_example.c", HARNESS_FLAGS), ctl])
+    pil = b.link("pil", [start, b.cc(SRC / "pil_main.c", HARNESS_FLAGS), ctl])
+    return {"build": b, "controller": ctl, "startup": start, "example": example, "pil": pil}
+
+
+def step_footprint(elf: Path, su: Path, ci: Path) -> dict:
+    """Flash bytes of pam_ftc_* and of every library function the step can reach, and the
+    step's worst-case stack from -fstack-usage + call graph and from the disassembly."""
+    syms = analysis.nm_symbols(elf)
+    funcs = analysis.disassemble(elf)
+    sections = analysis.map_origins(elf.with_suffix(".map"))
+    reach = analysis.reachable(STEP, funcs)
+
+    names = sorted({n for n in syms if n.startswith("pam_ftc_")} | set(reach),
+                   key=lambda n: syms[n].addr if n in syms else 0)
+    rows = []
+    for n in names:
+        origin = analysis.origin_of(syms[n].addr, sections) if n in syms else "?"
+        rows.append({"symbol": n, "bytes": syms[n].size if n in syms else 0, "origin": origin,
+                     "library": analysis.library_of(origin), "called_by_step": n in reach,
+                     "instructions": funcs[n].n_insns if n in funcs else None})
+    own = sum(r["bytes"] for r in rows if r["library"] == "project")
+    lib = sum(r["bytes"] for r in rows if r["library"] != "project")
+
+    # Stack, (1): -fstack-usage + -fcallgraph-info: exact for our functions, blind to libm.
+    su_table = analysis.read_su(su)
+    ci_nodes, ci_edges = analysis.read_ci(ci)
+    su_bytes, su_path, su_unknown = analysis.worst_stack(STEP, ci_nodes, ci_edges)
+    # (2): the same with the libraries' frames read from their disassembly (push/vpush/sub sp).
+    frames = {f: analysis.frame_bytes(funcs[f]) for f in reach}
+    frames.update({f: v["bytes"] for f, v in su_table.items() if f in frames})
+    edges = {f: analysis.callees(funcs[f], funcs) for f in reach}
+    dis_bytes, dis_path, _ = analysis.worst_stack(STEP, frames, edges)
+
+    return {
+        "symbols": rows,
+        "text_bytes": {"pam_ftc": own, "libraries": lib, "total": own + lib},
+        "static_instructions": {"step_and_callees": sum(funcs[f].n_insns for f in reach),
+                                "per_function": {f: funcs[f].n_insns for f in reach}},
+        "stack_su": {"bytes": su_bytes, "path": su_path, "functions": su_table,
+                     "without_su_info": su_unknown,
+                     "note": "-fstack-usage + -fcallgraph-info=su; functions without .su info "
+                             "(libm) counted as 0" if su_unknown else
+                             "-fstack-usage + -fcallgraph-info=su"},
+        "stack_disassembly": {"bytes": dis_bytes, "path": dis_path, "frames": frames,
+                              "note": ".su frames for the controller, push/vpush/sub sp of the "
+                                      "disassembly for library functions"},
+    }
+
+
+def paint_stack(pil_elf: Path, folder: Path, timeout: float = 60) -> dict:
+    """Run the PIL harness on a probe set (a synthetic closed loop and the random + hand-made
+    cases) with the stack below pam_ftc_step painted; its high-water mark in bytes."""
+    funcs = analysis.disassemble(pil_elf)
+    extra = set(analysis.callees(funcs["run_all"], funcs)) - {
+        "pam_ftc_gains_default", "pam_ftc_init", STEP}
+    if extra:
+        raise ToolError(f"pil_main.c's run_all calls {sorted(extra)} besides the controller: "
+                        "the painted stack would not be pam_ftc_step's alone")
+    seq, cases = inputs.synthetic_sequence(), inputs.pil_cases()
+    inputs.write_inputs(folder, seq, cases, time=False, paint=True)
+    p = qemu(pil_elf, folder, timeout)
+    if p.returncode != 0:
+        raise ToolError(f"stack-painting run failed (QEMU exit {p.returncode}):\n{p.stdout}{p.stderr}")
+    vals = read_keyed(folder / inputs.STACK_OUT)
+    return {"bytes": vals["stack_bytes"], "painted_region_bytes": vals["paint_bytes"],
+            "steps": len(seq) + len(cases),
+            "note": "high-water mark below the caller's stack pointer over every step of the probe "
+                    "set, on the emulator; authoritative"}
+
+
+def read_keyed(path: Path) -> dict[str, int]:
+    out = {}
+    for line in path.read_text().splitlines():
+        parts = line.split()
+        if len(parts) == 2 and not line.startswith("#"):
+            out[parts[0]] = int(parts[1])
+    return out
+
+
+def run_example(elf: Path, folder: Path, timeout: float = 60) -> dict:
+    """Run the example firmware on QEMU (it stops itself after EXAMPLE_SAMPLES samples). Without
+    -icount: its sample timer then runs in real time."""
+    folder.mkdir(parents=True, exist_ok=True)
+    p = qemu(elf, folder, timeout, icount=False)
+    return {"exit_status": p.returncode, "stdout": p.stdout.strip()}
+
+
+def build(out: Path, source: Path = DEFAULT_SOURCE, paint: bool = True, example: bool = True) -> dict:
+    """The whole `build` command; returns the "build" section of report.json."""
+    require(cross=True, qemu=paint or example)
+    img = build_images(out, source)
+    b: Build = img["build"]
+    fp = step_footprint(img["example"], b.obj / "pam_ftc.su", b.obj / "pam_ftc.ci")
+    rep = {
+        "source": str(source),
+        "flags": compile_commands(),
+        "controller_object": analysis.object_size(img["controller"]),
+        "linked_step": {k: fp[k] for k in ("symbols", "text_bytes", "static_instructions")},
+        "stack": {"su_callgraph": fp["stack_su"], "disassembly": fp["stack_disassembly"],
+                  "painted": None},
+        "elf": {"example": str(img["example"]), "pil": str(img["pil"])},
+        "elf_size": {"example": analysis.object_size(img["example"]),
+                     "pil": analysis.object_size(img["pil"])},
+    }
+    if paint:
+        rep["stack"]["painted"] = paint_stack(img["pil"], out / "paint")
+    if example:
+        rep["example_run"] = run_example(img["example"], out / "example_run")
+        if rep["example_run"]["exit_status"] != 0:
+            raise ToolError(f"the example firmware exited {rep['example_run']['exit_status']}:\n"
+                            f"{rep['example_run']['stdout']}")
+    return rep
+
+
+def merge_report(out: Path, section: str, data: dict) -> Path:
+    path = out / "report.json"
+    report = json.loads(path.read_text()) if path.exists() else {}
+    report[section] = data
+    path.write_text(json.dumps(report, indent=2) + "\n")
+    return path
+
+
+def print_build(rep: dict) -> None:
+    o = rep["controller_object"]
+    print(f"controller object {Path(rep['source']).name} (-O2, Cortex-M4F)")
+    print(f"  {'text':<44}{o['text']:>8} bytes")
+    print(f"  {'data':<44}{o['data']:>8} bytes")
+    print(f"  {'bss':<44}{o['bss']:>8} bytes")
+    ls = rep["linked_step"]
+    print("linked (example.elf): pam_ftc_* and the library functions pam_ftc_step reaches")
+    for r in ls["symbols"]:
+        tag = r["origin"] if r["library"] != "project" else ""
+        print(f"  {r['symbol']:<44}{r['bytes']:>8} bytes  {tag}")
+    t = ls["text_bytes"]
+    print(f"  {'total (pam_ftc ' + str(t['pam_ftc']) + ' + libraries ' + str(t['libraries']) + ')':<44}"
+          f"{t['total']:>8} bytes")
+    st = rep["stack"]
+    su = st["su_callgraph"]
+    print("worst-case stack of pam_ftc_step")
+    print(f"  {'.su + call graph':<44}{su['bytes']:>8} bytes  " + " > ".join(su["path"])
+          + (f"; no .su for {', '.join(su['without_su_info'])} (counted as 0)" if su["without_su_info"] else ""))
+    d = st["disassembly"]
+    print(f"  {'.su + disassembly of the libraries':<44}{d['bytes']:>8} bytes  "
+          + " > ".join(f"{f} {d['frames'][f]}" for f in d["path"]))
+    if st["painted"]:
+        print(f"  {'painted on the emulator (authoritative)':<44}{st['painted']['bytes']:>8} bytes")
+    si = ls["static_instructions"]
+    print(f"  {'static instructions, step and callees':<44}{si['step_and_callees']:>8}")
+    if "example_run" in rep:
+        print(f"example firmware on QEMU: exit {rep['example_run']['exit_status']}: "
+              f"{rep['example_run']['stdout']}")
+
+
+def summarize_icount(values: list[float]) -> dict:
+    return {"median": statistics.median(values), "max": max(values), "min": min(values),
+            "mean": statistics.fmean(values), "n": len(values)}

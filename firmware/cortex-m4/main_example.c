@@ -1,0 +1,161 @@
+/*
+ * main_example.c -- how a firmware calls the generated controller (generated/c_f32/pam_ftc.h).
+ *
+ * A fixed-rate control loop: every sample period ts it reads the joint (angle, velocity), evaluates
+ * the reference, calls pam_ftc_step() and applies the command. The hardware access is stubbed
+ * (sensor_read, actuator_write, a crude plant model standing in for the joint) so that the
+ * program builds and runs on QEMU's mps2-an386 with startup.c / an386.ld; replace the stubs with
+ * the board's ADC/encoder and DAC/valve drivers.
+ *
+ * Timing: SysTick is programmed for one sample period and the loop polls its COUNTFLAG (no
+ * interrupt). On a real board run the loop from the timer interrupt or an RTOS task instead, and
+ * keep pam_ftc_step's worst-case execution time (python -m firmware pil reports it in
+ * instructions) well inside the period.
+ *
+ * Error handling follows the contract in pam_ftc.h: on any error code the controller has already
+ * written the safe command v = 0 (except PAM_FTC_ERR_ARG, which writes nothing) and left the
+ * estimates untouched, so the loop applies out.v in every case and only decides what to do next.
+ */
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "pam_ftc.h"
+
+#define CORE_CLOCK_HZ 25000000u   /* the AN386's CPU clock (QEMU models 25 MHz) */
+
+#define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
+#define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
+#define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
+#define SYST_COUNTFLAG (1u << 16)
+
+#ifndef EXAMPLE_SAMPLES
+#define EXAMPLE_SAMPLES 500u      /* on the emulator: run 0.5 s, then exit; 0 = run forever */
+#endif
+#define MAX_CONSECUTIVE_FAULTS 10u
+#define V_LIMIT 10.0f             /* [V] actuator saturation (application-specific) */
+#define PI_F 3.14159265f
+
+typedef struct {
+    float x1, x2;                 /* [rad], [rad/s] */
+} joint_measurement;
+
+/* ---- stubs: replace with the board's drivers ------------------------------------------- */
+
+static float plant_x1 = 3.0f, plant_x2 = 0.0f;   /* the stub's joint: a damped double integrator */
+
+static int sensor_read(joint_measurement *m)
+{
+    m->x1 = plant_x1;
+    m->x2 = plant_x2;
+    return 1;                     /* 0 would mean: no valid sample (e.g. encoder fault) */
+}
+
+static void actuator_write(float v, float ts)
+{
+    float a = 2.0f * v - 1.0f * plant_x2 - 4.0f * plant_x1;   /* stub dynamics, not the paper's */
+    plant_x1 += ts * plant_x2;
+    plant_x2 += ts * a;
+}
+
+static void actuator_safe(void)
+{
+    /* e.g. vent both muscles / close the proportional valves */
+}
+
+/* ---- timing ------------------------------------------------------------------------------ */
+
+static void sample_timer_start(float ts)
+{
+    SYST_CSR = 0u;
+    SYST_RVR = (uint32_t)((float)CORE_CLOCK_HZ * ts + 0.5f) - 1u;
+    SYST_CVR = 0u;
+    SYST_CSR = (1u << 2) | 1u;    /* processor clock, enable, no interrupt */
+}
+
+static void sample_timer_wait(void)
+{
+    while ((SYST_CSR & SYST_COUNTFLAG) == 0u) {
+    }
+}
+
+/* ---- the control loop ---------------------------------------------------------------------- */
+
+int main(void)
+{
+    pam_ftc_gains gains;
+    pam_ftc_state state;
+    pam_ftc_input in;
+    pam_ftc_output out;
+    joint_measurement m;
+    uint32_t k, faults = 0u, consecutive = 0u;
+    int rc;
+
+    pam_ftc_gains_default(&gains);        /* the params file's gains, incl. ts = sample period */
+    rc = pam_ftc_init(&state, &gains);    /* p_hat(0), G_hat(0) */
+    if (rc != PAM_FTC_OK) {
+        /* PAM_FTC_ERR_GAINS: a configuration error, not a run-time event: never start. */
+        actuator_safe();
+        printf("pam_ftc_init failed: %d\n", rc);
+        return 1;
+    }
+    sample_timer_start(gains.ts);
+
+    for (k = 0u; EXAMPLE_SAMPLES == 0u || k < EXAMPLE_SAMPLES; ++k) {
+        const float t = (float)k * gains.ts;
+        const float w = 0.4f * PI_F;
+        sample_timer_wait();
+
+        if (!sensor_read(&m)) {
+            m.x1 = m.x2 = NAN;            /* let the controller reject it (PAM_FTC_ERR_INPUT) */
+        }
+        in.x1 = m.x1;
+        in.x2 = m.x2;
+        in.yd = cosf(w * t);              /* y_d = cos(0.4 pi t) and its derivatives */
+        in.yd_dot = -w * sinf(w * t);
+        in.yd_ddot = -w * w * cosf(w * t);
+
+        rc = pam_ftc_step(&state, &gains, &in, &out);
+        switch (rc) {
+        case PAM_FTC_OK:
+            consecutive = 0u;
+            break;
+        case PAM_FTC_ERR_INPUT:           /* a bad sample (NaN/inf measurement): out.v = 0 */
+        case PAM_FTC_ERR_RANGE:           /* finite inputs, non-finite result: out.v = 0,
+                                             estimates not advanced */
+            ++faults;
+            ++consecutive;
+            break;
+        case PAM_FTC_ERR_STATE:           /* the estimates were corrupted (e.g. a RAM upset):
+                                             restart the adaptation from p_hat(0), G_hat(0) */
+            ++faults;
+            ++consecutive;
+            (void)pam_ftc_init(&state, &gains);
+            break;
+        default:                          /* PAM_FTC_ERR_GAINS / _ARG: a programming error */
+            actuator_safe();
+            printf("pam_ftc_step: unrecoverable error %d at sample %lu\n", rc, (unsigned long)k);
+            return 1;
+        }
+        if (consecutive >= MAX_CONSECUTIVE_FAULTS) {
+            actuator_safe();              /* persistent sensor fault: stop, report */
+            printf("pam_ftc_step: %lu consecutive errors, last %d, stopping\n",
+                   (unsigned long)consecutive, rc);
+            return 1;
+        }
+        if (rc != PAM_FTC_OK) {
+            out.v = 0.0f;                 /* already so by contract; explicit for ERR_ARG */
+        }
+        /* Saturate to the actuator's range (the control law itself is unbounded). */
+        if (out.v > V_LIMIT) {
+            out.v = V_LIMIT;
+        } else if (out.v < -V_LIMIT) {
+            out.v = -V_LIMIT;
+        }
+        actuator_write(out.v, gains.ts);
+    }
+    printf("example: %lu samples, %lu controller errors, x1 = %d mrad, s = %d mrad/s\n",
+           (unsigned long)k, (unsigned long)faults, (int)(1000.0f * plant_x1),
+           (int)(1000.0f * out.s));
+    return 0;
+}

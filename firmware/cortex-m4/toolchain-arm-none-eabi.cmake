@@ -1,0 +1,42 @@
+# toolchain-arm-none-eabi.cmake -- CMake toolchain file for the Cortex-M4F (Arm GNU toolchain,
+# Debian packages gcc-arm-none-eabi + libnewlib-arm-none-eabi).
+#
+#   cmake -S firmware/cortex-m4 -B build/firmware/cmake \
+#         -DCMAKE_TOOLCHAIN_FILE=firmware/cortex-m4/toolchain-arm-none-eabi.cmake
+#   cmake --build build/firmware/cmake
+#
+# Single-precision hardware FPU, hard-float ABI. -ffp-contract=off: never fuse a*b + c into an FMA
+# (the M4 has VFMA), so the target rounds exactly the operations the x86 build rounds and results
+# can be compared bit for bit.
+set(CMAKE_SYSTEM_NAME Generic)
+set(CMAKE_SYSTEM_PROCESSOR cortex-m4)
+
+set(ARM_NONE_EABI_PREFIX "arm-none-eabi-" CACHE STRING "prefix of the cross tools")
+set(CMAKE_C_COMPILER   ${ARM_NONE_EABI_PREFIX}gcc)
+set(CMAKE_CXX_COMPILER ${ARM_NONE_EABI_PREFIX}g++)
+set(CMAKE_ASM_COMPILER ${ARM_NONE_EABI_PREFIX}gcc)
+set(CMAKE_AR           ${ARM_NONE_EABI_PREFIX}ar)
+set(CMAKE_RANLIB       ${ARM_NONE_EABI_PREFIX}ranlib)
+set(CMAKE_OBJCOPY      ${ARM_NONE_EABI_PREFIX}objcopy CACHE FILEPATH "objcopy")
+set(CMAKE_SIZE         ${ARM_NONE_EABI_PREFIX}size CACHE FILEPATH "size")
+
+# There is no OS to run a test executable on: try-compile static libraries only.
+set(CMAKE_TRY_COMPILE_TARGET_TYPE STATIC_LIBRARY)
+
+set(CORTEX_M4F_FLAGS "-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard")
+set(CMAKE_C_FLAGS_INIT   "${CORTEX_M4F_FLAGS} -ffp-contract=off")
+set(CMAKE_CXX_FLAGS_INIT "${CORTEX_M4F_FLAGS} -ffp-contract=off")
+set(CMAKE_ASM_FLAGS_INIT "${CORTEX_M4F_FLAGS}")
+set(CMAKE_C_FLAGS_RELEASE_INIT "-O2")
+set(CMAKE_CXX_FLAGS_RELEASE_INIT "-O2")
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "build type" FORCE)
+endif()
+# The AN386 images (startup.c, an386.ld) link against newlib nano + semihosting (rdimon).
+set(CMAKE_EXE_LINKER_FLAGS_INIT "--specs=nano.specs --specs=rdimon.specs -nostartfiles")
+
+# Find libraries and headers in the cross environment only, programs on the host.
+set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
+set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)
+set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE ONLY)
+set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE ONLY)

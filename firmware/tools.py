@@ -1,0 +1,155 @@
+"""The toolchain: finding the tools, the flags, compiling, linking, running QEMU."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SRC = Path(__file__).resolve().parent / "cortex-m4"
+DEFAULT_SOURCE = ROOT / "generated" / "c_f32" / "pam_ftc.c"
+DEFAULT_OUT = ROOT / "build" / "firmware"
+
+CPU_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard")
+# -ffp-contract=off: no a*b + c -> FMA contraction, so the M4 and x86 round the same operations.
+OPT_FLAGS = ("-O2", "-std=c99", "-ffp-contract=off")
+# The controller under test: strict warnings, per-function stack usage and call graph, and
+# -fno-math-errno so that sqrtf becomes one vsqrt.f32 instead of a call that may set errno.
+CONTROLLER_FLAGS = ("-Wall", "-Wextra", "-Werror", "-Wdouble-promotion", "-fstack-usage",
+                    "-fcallgraph-info=su", "-fno-math-errno")
+HARNESS_FLAGS = ("-Wall", "-Wextra", "-Werror", "-fno-math-errno")
+LINK_FLAGS = ("--specs=nano.specs", "--specs=rdimon.specs", "-nostartfiles")
+NATIVE_FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror")
+
+QEMU_ARGS = ("-M", "mps2-an386", "-cpu", "cortex-m4",
+             "-semihosting-config", "enable=on,target=native",
+             "-nographic", "-monitor", "none", "-serial", "none")
+# One instruction per virtual ns: SysTick (25 MHz) then ticks once per 40 instructions, exactly.
+ICOUNT_ARGS = ("-icount", "shift=0,align=off,sleep=off")
+
+# tool -> Debian package (what CI installs)
+PACKAGES = {
+    "arm-none-eabi-gcc": "gcc-arm-none-eabi",
+    "arm-none-eabi-size": "binutils-arm-none-eabi",
+    "arm-none-eabi-nm": "binutils-arm-none-eabi",
+    "arm-none-eabi-objdump": "binutils-arm-none-eabi",
+    "newlib (librdimon_nano.a, libm.a)": "libnewlib-arm-none-eabi",
+    "qemu-system-arm": "qemu-system-arm",
+    "gcc": "gcc",
+}
+CROSS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-nm", "arm-none-eabi-objdump")
+
+
+class MissingTool(Exception):
+    """A tool is not installed; str() is the message including the apt-get command."""
+
+    def __init__(self, missing: list[str]):
+        self.missing = missing
+        pkgs = sorted({PACKAGES[m] for m in missing})
+        self.command = "sudo apt-get install -y " + " ".join(pkgs)
+        super().__init__(f"missing: {', '.join(missing)}\ninstall with: {self.command}")
+
+
+class ToolError(Exception):
+    """A tool ran and failed (compile error, QEMU crash, ...)."""
+
+
+def _newlib_present() -> bool:
+    try:
+        out = subprocess.run(["arm-none-eabi-gcc", *CPU_FLAGS, "-print-file-name=librdimon_nano.a"],
+                             capture_output=True, text=True, timeout=30).stdout.strip()
+    except OSError:
+        return False
+    return os.path.isabs(out) and os.path.exists(out)
+
+
+def require(*, cross: bool = True, qemu: bool = False, native: bool = False) -> None:
+    """Raise MissingTool listing every missing tool of the requested groups."""
+    missing = []
+    if cross:
+        missing += [t for t in CROSS if shutil.which(t) is None]
+        if "arm-none-eabi-gcc" in missing or not _newlib_present():
+            missing.append("newlib (librdimon_nano.a, libm.a)")
+    if qemu and shutil.which("qemu-system-arm") is None:
+        missing.append("qemu-system-arm")
+    if native and shutil.which("gcc") is None:
+        missing.append("gcc")
+    if missing:
+        raise MissingTool(missing)
+
+
+def run(cmd: list[str], *, cwd: Path | None = None, timeout: float = 120) -> subprocess.CompletedProcess:
+    """Run a tool; ToolError with its output if it fails."""
+    p = subprocess.run([str(c) for c in cmd], cwd=cwd, capture_output=True, text=True, timeout=timeout)
+    if p.returncode != 0:
+        raise ToolError(f"command failed (exit {p.returncode}): {' '.join(map(str, cmd))}\n"
+                        f"{p.stdout}{p.stderr}")
+    return p
+
+
+@dataclass
+class Build:
+    """Compiled objects and linked images of one build directory."""
+    out: Path
+    source: Path                 # the controller's .c (its header beside it)
+
+    @property
+    def obj(self) -> Path:
+        return self.out / "obj"
+
+    def cc(self, src: Path, flags: tuple[str, ...], name: str | None = None) -> Path:
+        """Cross-compile one C file into obj/; returns the object's path."""
+        self.obj.mkdir(parents=True, exist_ok=True)
+        o = self.obj / ((name or src.stem) + ".o")
+        # -fstack-usage / -fcallgraph-info name their .su / .ci after the object (-o), in obj/.
+        run(["arm-none-eabi-gcc", *CPU_FLAGS, *OPT_FLAGS, *flags, f"-I{self.source.parent}",
+             f"-I{SRC}", "-c", src, "-o", o], cwd=self.obj)
+        return o
+
+    def controller(self) -> Path:
+        return self.cc(self.source, CONTROLLER_FLAGS, "pam_ftc")
+
+    def startup(self) -> Path:
+        return self.cc(SRC / "startup.c", ("-Wall", "-Wextra", "-Werror"), "startup")
+
+    def link(self, name: str, objs: list[Path]) -> Path:
+        """Link an ELF for the AN386 (newlib nano + rdimon, our startup and linker script)."""
+        elf = self.out / f"{name}.elf"
+        run(["arm-none-eabi-gcc", *CPU_FLAGS, *LINK_FLAGS, "-T", SRC / "an386.ld",
+             f"-Wl,-Map={self.out / (name + '.map')}", "-Wl,--gc-sections", *objs, "-lm", "-o", elf])
+        return elf
+
+    def native_pil(self) -> Path:
+        """pil_main.c + the controller built for the host (x86-64) with gcc."""
+        exe = self.out / "pil_x86"
+        self.out.mkdir(parents=True, exist_ok=True)
+        run(["gcc", *NATIVE_FLAGS, f"-I{self.source.parent}", SRC / "pil_main.c", self.source,
+             "-lm", "-o", exe])
+        return exe
+
+
+def compile_commands() -> dict:
+    """The flags, for the report."""
+    return {"cpu": list(CPU_FLAGS), "opt": list(OPT_FLAGS), "controller": list(CONTROLLER_FLAGS),
+            "harness": list(HARNESS_FLAGS), "link": list(LINK_FLAGS), "native": list(NATIVE_FLAGS)}
+
+
+def qemu_command(elf: Path, icount: bool = True, extra: tuple[str, ...] = ()) -> list[str]:
+    return ["qemu-system-arm", *QEMU_ARGS, *(ICOUNT_ARGS if icount else ()), *extra,
+            "-kernel", str(elf)]
+
+
+def qemu(elf: Path, cwd: Path, timeout: float, icount: bool = True,
+         extra: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
+    """Run an ELF on QEMU's mps2-an386 with semihosting file I/O on cwd; returns the finished
+    process (its exit status is the program's). ToolError on timeout."""
+    cmd = qemu_command(elf, icount, extra)
+    try:
+        return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired as e:
+        def s(x):
+            return x.decode(errors="replace") if isinstance(x, bytes) else (x or "")
+        raise ToolError(f"QEMU did not finish within {timeout:g} s: {' '.join(cmd)} (cwd {cwd})\n"
+                        f"{s(e.stdout)}{s(e.stderr)}") from None
