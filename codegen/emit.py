@@ -171,7 +171,7 @@ def render_tree(params: Params) -> dict[str, str]:
     for folder, precision in BUILDS.items():
         ctx = context(params, precision)
         for tmpl, name in (("pam_ftc.h.j2", "pam_ftc.h"), ("pam_ftc.c.j2", "pam_ftc.c"),
-                           ("CMakeLists.txt.j2", "CMakeLists.txt")):
+                           ("CMakeLists.txt.j2", "CMakeLists.txt"), ("DEVIATIONS.md.j2", "DEVIATIONS.md")):
             files[f"{folder}/{name}"] = env.get_template(tmpl).render(**ctx, template=tmpl, file=name)
     return files
 

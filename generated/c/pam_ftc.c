@@ -26,7 +26,23 @@
 static void pam_ftc_core(const pam_ftc_input *in, const pam_ftc_state *st,
                          const pam_ftc_gains *g, pam_ftc_real res[PAM_FTC_N_RES])
 {
-    pam_ftc_real w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16;
+    pam_ftc_real w0;
+    pam_ftc_real w1;
+    pam_ftc_real w2;
+    pam_ftc_real w3;
+    pam_ftc_real w4;
+    pam_ftc_real w5;
+    pam_ftc_real w6;
+    pam_ftc_real w7;
+    pam_ftc_real w8;
+    pam_ftc_real w9;
+    pam_ftc_real w10;
+    pam_ftc_real w11;
+    pam_ftc_real w12;
+    pam_ftc_real w13;
+    pam_ftc_real w14;
+    pam_ftc_real w15;
+    pam_ftc_real w16;
     w0 = st->p_hat[2];
     w1 = st->g_hat[0];
     w2 = st->g_hat[1];
@@ -136,90 +152,95 @@ static void pam_ftc_core(const pam_ftc_input *in, const pam_ftc_state *st,
 
 void pam_ftc_gains_default(pam_ftc_gains *g)
 {
-    if (g == NULL) {
-        return;
+    if (g != NULL) {
+        g->lambda_s = 2.0;
+        g->gamma0 = 10.0;
+        g->gamma1 = 5.0;
+        g->gamma2 = 5.0;
+        g->h1 = 2.0;
+        g->h2 = 2.0;
+        g->eps_v = 0.1;
+        g->ts = 0.001;
     }
-    g->lambda_s = 2.0;
-    g->gamma0 = 10.0;
-    g->gamma1 = 5.0;
-    g->gamma2 = 5.0;
-    g->h1 = 2.0;
-    g->h2 = 2.0;
-    g->eps_v = 0.1;
-    g->ts = 0.001;
 }
 
 static int pam_ftc_gains_valid(const pam_ftc_gains *g)
 {
-    return isfinite(g->lambda_s) && g->lambda_s > 0.0
-        && isfinite(g->gamma0) && g->gamma0 > 0.0
-        && isfinite(g->gamma1) && g->gamma1 > 0.0
-        && isfinite(g->gamma2) && g->gamma2 > 0.0
-        && isfinite(g->h1) && g->h1 > 0.0
-        && isfinite(g->h2) && g->h2 > 0.0
-        && isfinite(g->eps_v) && g->eps_v > 0.0
-        && isfinite(g->ts) && g->ts > 0.0;
+    return isfinite(g->lambda_s) && (g->lambda_s > 0.0)
+        && isfinite(g->gamma0) && (g->gamma0 > 0.0)
+        && isfinite(g->gamma1) && (g->gamma1 > 0.0)
+        && isfinite(g->gamma2) && (g->gamma2 > 0.0)
+        && isfinite(g->h1) && (g->h1 > 0.0)
+        && isfinite(g->h2) && (g->h2 > 0.0)
+        && isfinite(g->eps_v) && (g->eps_v > 0.0)
+        && isfinite(g->ts) && (g->ts > 0.0);
 }
 
 static int pam_ftc_all_finite(const pam_ftc_real *x, int n)
 {
     int i;
+    int ok = 1;
     for (i = 0; i < n; ++i) {
         if (!isfinite(x[i])) {
-            return 0;
+            ok = 0;
         }
     }
-    return 1;
+    return ok;
 }
 
 int pam_ftc_init(pam_ftc_state *st, const pam_ftc_gains *g)
 {
-    if (st == NULL || g == NULL) {
-        return PAM_FTC_ERR_ARG;
+    int rc;
+    if ((st == NULL) || (g == NULL)) {
+        rc = PAM_FTC_ERR_ARG;
+    } else if (!pam_ftc_gains_valid(g)) {
+        rc = PAM_FTC_ERR_GAINS;
+    } else {
+        st->p_hat[0] = 0.0;
+        st->p_hat[1] = 0.0;
+        st->p_hat[2] = 0.0;
+        st->g_hat[0] = 0.0;
+        st->g_hat[1] = 0.0;
+        st->g_hat[2] = 0.0;
+        st->g_hat[3] = 0.0;
+        rc = PAM_FTC_OK;
     }
-    if (!pam_ftc_gains_valid(g)) {
-        return PAM_FTC_ERR_GAINS;
-    }
-    st->p_hat[0] = 0.0;
-    st->p_hat[1] = 0.0;
-    st->p_hat[2] = 0.0;
-    st->g_hat[0] = 0.0;
-    st->g_hat[1] = 0.0;
-    st->g_hat[2] = 0.0;
-    st->g_hat[3] = 0.0;
-    return PAM_FTC_OK;
+    return rc;
 }
 
 int pam_ftc_step(pam_ftc_state *st, const pam_ftc_gains *g,
                  const pam_ftc_input *in, pam_ftc_output *out)
 {
     pam_ftc_real res[PAM_FTC_N_RES];
-    int i;
-    if (st == NULL || g == NULL || in == NULL || out == NULL) {
-        return PAM_FTC_ERR_ARG;
+    int rc;
+    if ((st == NULL) || (g == NULL) || (in == NULL) || (out == NULL)) {
+        rc = PAM_FTC_ERR_ARG;
+    } else {
+        out->v = 0.0;
+        out->s = 0.0;
+        if (!pam_ftc_gains_valid(g)) {
+            rc = PAM_FTC_ERR_GAINS;
+        } else if (!(isfinite(in->x1) && isfinite(in->x2) && isfinite(in->yd) && isfinite(in->yd_dot) && isfinite(in->yd_ddot))) {
+            rc = PAM_FTC_ERR_INPUT;
+        } else if (!(pam_ftc_all_finite(st->p_hat, PAM_FTC_N_P_HAT) && pam_ftc_all_finite(st->g_hat, PAM_FTC_N_G_HAT))) {
+            rc = PAM_FTC_ERR_STATE;
+        } else {
+            pam_ftc_core(in, st, g, res);
+            if (!pam_ftc_all_finite(res, PAM_FTC_N_RES)) {
+                rc = PAM_FTC_ERR_RANGE;
+            } else {
+                int i;
+                out->v = res[PAM_FTC_RES_V];
+                out->s = res[PAM_FTC_RES_S];
+                for (i = 0; i < PAM_FTC_N_P_HAT; ++i) {
+                    st->p_hat[i] = res[PAM_FTC_RES_P_HAT_NEXT + i];
+                }
+                for (i = 0; i < PAM_FTC_N_G_HAT; ++i) {
+                    st->g_hat[i] = res[PAM_FTC_RES_G_HAT_NEXT + i];
+                }
+                rc = PAM_FTC_OK;
+            }
+        }
     }
-    out->v = 0.0;
-    out->s = 0.0;
-    if (!pam_ftc_gains_valid(g)) {
-        return PAM_FTC_ERR_GAINS;
-    }
-    if (!(isfinite(in->x1) && isfinite(in->x2) && isfinite(in->yd) && isfinite(in->yd_dot) && isfinite(in->yd_ddot))) {
-        return PAM_FTC_ERR_INPUT;
-    }
-    if (!(pam_ftc_all_finite(st->p_hat, PAM_FTC_N_P_HAT) && pam_ftc_all_finite(st->g_hat, PAM_FTC_N_G_HAT))) {
-        return PAM_FTC_ERR_STATE;
-    }
-    pam_ftc_core(in, st, g, res);
-    if (!pam_ftc_all_finite(res, PAM_FTC_N_RES)) {
-        return PAM_FTC_ERR_RANGE;
-    }
-    out->v = res[PAM_FTC_RES_V];
-    out->s = res[PAM_FTC_RES_S];
-    for (i = 0; i < PAM_FTC_N_P_HAT; ++i) {
-        st->p_hat[i] = res[PAM_FTC_RES_P_HAT_NEXT + i];
-    }
-    for (i = 0; i < PAM_FTC_N_G_HAT; ++i) {
-        st->g_hat[i] = res[PAM_FTC_RES_G_HAT_NEXT + i];
-    }
-    return PAM_FTC_OK;
+    return rc;
 }

@@ -25,55 +25,54 @@
  * IEEE-754 target computes the same bits (libm tanhf differs between newlib and glibc). Error < 2 ulp
  * for every float input, established by exhaustion (tests/c/tanhf_exhaustive.c). Odd; tanh(+-inf) = +-1;
  * NaN in, NaN out. Constants: codegen/portable_math.py. */
-static const pam_ftc_real pam_ftc_pow2[28] = {
-    1.0f,
-    2.0f,
-    4.0f,
-    8.0f,
-    16.0f,
-    32.0f,
-    64.0f,
-    128.0f,
-    256.0f,
-    512.0f,
-    1024.0f,
-    2048.0f,
-    4096.0f,
-    8192.0f,
-    16384.0f,
-    32768.0f,
-    65536.0f,
-    131072.0f,
-    262144.0f,
-    524288.0f,
-    1048576.0f,
-    2097152.0f,
-    4194304.0f,
-    8388608.0f,
-    16777216.0f,
-    33554432.0f,
-    67108864.0f,
-    134217728.0f
-};
-
 static pam_ftc_real pam_ftc_tanhf(pam_ftc_real x)
 {
+    static const pam_ftc_real pam_ftc_pow2[28] = {
+        1.0f,
+        2.0f,
+        4.0f,
+        8.0f,
+        16.0f,
+        32.0f,
+        64.0f,
+        128.0f,
+        256.0f,
+        512.0f,
+        1024.0f,
+        2048.0f,
+        4096.0f,
+        8192.0f,
+        16384.0f,
+        32768.0f,
+        65536.0f,
+        131072.0f,
+        262144.0f,
+        524288.0f,
+        1048576.0f,
+        2097152.0f,
+        4194304.0f,
+        8388608.0f,
+        16777216.0f,
+        33554432.0f,
+        67108864.0f,
+        134217728.0f
+    };
     pam_ftc_real a = (x < 0.0f) ? -x : x;
     pam_ftc_real r;
     if (x != x) {
-        return x;
-    }
-    if (a < 0.550000012f) {
+        r = x;
+    } else if (a < 0.550000012f) {
         pam_ftc_real z = a*a;
-        r = a + a*z*(-0.333333194f + z*(0.133326992f + z*(-0.05386509f + z*(0.0211273003f + z*-0.00635658717f))));
+        r = a + ((a*z)*(-0.333333194f + (z*(0.133326992f + (z*(-0.05386509f + (z*(0.0211273003f + (z*(-0.00635658717f))))))))));
     } else if (a < 9.0625f) {
         pam_ftc_real y = a + a;
-        int k = (int)(y*1.44269502f + 0.5f);
+        pam_ftc_real kr = (y*1.44269502f) + 0.5f;
+        int k = (int)kr;
         pam_ftc_real kf = (pam_ftc_real)k;
-        pam_ftc_real q = (y - kf*0.693145752f) - kf*1.42860677e-06f;
-        pam_ftc_real e = 1.0f + q*(1.0f + q*(0.5f + q*(0.166666672f + q*(0.0416666679f
-            + q*(0.00833333377f + q*(0.00138888892f + q*0.000198412701f))))));
-        r = 1.0f - 2.0f/(e*pam_ftc_pow2[k] + 1.0f);
+        pam_ftc_real q = (y - (kf*0.693145752f)) - (kf*1.42860677e-06f);
+        pam_ftc_real e = 1.0f + (q*(1.0f + (q*(0.5f + (q*(0.166666672f + (q*(0.0416666679f
+            + (q*(0.00833333377f + (q*(0.00138888892f + (q*0.000198412701f)))))))))))));
+        r = 1.0f - (2.0f/((e*pam_ftc_pow2[k]) + 1.0f));
     } else {
         r = 1.0f;
     }
@@ -85,7 +84,23 @@ static pam_ftc_real pam_ftc_tanhf(pam_ftc_real x)
 static void pam_ftc_core(const pam_ftc_input *in, const pam_ftc_state *st,
                          const pam_ftc_gains *g, pam_ftc_real res[PAM_FTC_N_RES])
 {
-    pam_ftc_real w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16;
+    pam_ftc_real w0;
+    pam_ftc_real w1;
+    pam_ftc_real w2;
+    pam_ftc_real w3;
+    pam_ftc_real w4;
+    pam_ftc_real w5;
+    pam_ftc_real w6;
+    pam_ftc_real w7;
+    pam_ftc_real w8;
+    pam_ftc_real w9;
+    pam_ftc_real w10;
+    pam_ftc_real w11;
+    pam_ftc_real w12;
+    pam_ftc_real w13;
+    pam_ftc_real w14;
+    pam_ftc_real w15;
+    pam_ftc_real w16;
     w0 = st->p_hat[2];
     w1 = st->g_hat[0];
     w2 = st->g_hat[1];
@@ -195,90 +210,95 @@ static void pam_ftc_core(const pam_ftc_input *in, const pam_ftc_state *st,
 
 void pam_ftc_gains_default(pam_ftc_gains *g)
 {
-    if (g == NULL) {
-        return;
+    if (g != NULL) {
+        g->lambda_s = 2.0f;
+        g->gamma0 = 10.0f;
+        g->gamma1 = 5.0f;
+        g->gamma2 = 5.0f;
+        g->h1 = 2.0f;
+        g->h2 = 2.0f;
+        g->eps_v = 0.100000001f;
+        g->ts = 0.00100000005f;
     }
-    g->lambda_s = 2.0f;
-    g->gamma0 = 10.0f;
-    g->gamma1 = 5.0f;
-    g->gamma2 = 5.0f;
-    g->h1 = 2.0f;
-    g->h2 = 2.0f;
-    g->eps_v = 0.100000001f;
-    g->ts = 0.00100000005f;
 }
 
 static int pam_ftc_gains_valid(const pam_ftc_gains *g)
 {
-    return isfinite(g->lambda_s) && g->lambda_s > 0.0f
-        && isfinite(g->gamma0) && g->gamma0 > 0.0f
-        && isfinite(g->gamma1) && g->gamma1 > 0.0f
-        && isfinite(g->gamma2) && g->gamma2 > 0.0f
-        && isfinite(g->h1) && g->h1 > 0.0f
-        && isfinite(g->h2) && g->h2 > 0.0f
-        && isfinite(g->eps_v) && g->eps_v > 0.0f
-        && isfinite(g->ts) && g->ts > 0.0f;
+    return isfinite(g->lambda_s) && (g->lambda_s > 0.0f)
+        && isfinite(g->gamma0) && (g->gamma0 > 0.0f)
+        && isfinite(g->gamma1) && (g->gamma1 > 0.0f)
+        && isfinite(g->gamma2) && (g->gamma2 > 0.0f)
+        && isfinite(g->h1) && (g->h1 > 0.0f)
+        && isfinite(g->h2) && (g->h2 > 0.0f)
+        && isfinite(g->eps_v) && (g->eps_v > 0.0f)
+        && isfinite(g->ts) && (g->ts > 0.0f);
 }
 
 static int pam_ftc_all_finite(const pam_ftc_real *x, int n)
 {
     int i;
+    int ok = 1;
     for (i = 0; i < n; ++i) {
         if (!isfinite(x[i])) {
-            return 0;
+            ok = 0;
         }
     }
-    return 1;
+    return ok;
 }
 
 int pam_ftc_init(pam_ftc_state *st, const pam_ftc_gains *g)
 {
-    if (st == NULL || g == NULL) {
-        return PAM_FTC_ERR_ARG;
+    int rc;
+    if ((st == NULL) || (g == NULL)) {
+        rc = PAM_FTC_ERR_ARG;
+    } else if (!pam_ftc_gains_valid(g)) {
+        rc = PAM_FTC_ERR_GAINS;
+    } else {
+        st->p_hat[0] = 0.0f;
+        st->p_hat[1] = 0.0f;
+        st->p_hat[2] = 0.0f;
+        st->g_hat[0] = 0.0f;
+        st->g_hat[1] = 0.0f;
+        st->g_hat[2] = 0.0f;
+        st->g_hat[3] = 0.0f;
+        rc = PAM_FTC_OK;
     }
-    if (!pam_ftc_gains_valid(g)) {
-        return PAM_FTC_ERR_GAINS;
-    }
-    st->p_hat[0] = 0.0f;
-    st->p_hat[1] = 0.0f;
-    st->p_hat[2] = 0.0f;
-    st->g_hat[0] = 0.0f;
-    st->g_hat[1] = 0.0f;
-    st->g_hat[2] = 0.0f;
-    st->g_hat[3] = 0.0f;
-    return PAM_FTC_OK;
+    return rc;
 }
 
 int pam_ftc_step(pam_ftc_state *st, const pam_ftc_gains *g,
                  const pam_ftc_input *in, pam_ftc_output *out)
 {
     pam_ftc_real res[PAM_FTC_N_RES];
-    int i;
-    if (st == NULL || g == NULL || in == NULL || out == NULL) {
-        return PAM_FTC_ERR_ARG;
+    int rc;
+    if ((st == NULL) || (g == NULL) || (in == NULL) || (out == NULL)) {
+        rc = PAM_FTC_ERR_ARG;
+    } else {
+        out->v = 0.0f;
+        out->s = 0.0f;
+        if (!pam_ftc_gains_valid(g)) {
+            rc = PAM_FTC_ERR_GAINS;
+        } else if (!(isfinite(in->x1) && isfinite(in->x2) && isfinite(in->yd) && isfinite(in->yd_dot) && isfinite(in->yd_ddot))) {
+            rc = PAM_FTC_ERR_INPUT;
+        } else if (!(pam_ftc_all_finite(st->p_hat, PAM_FTC_N_P_HAT) && pam_ftc_all_finite(st->g_hat, PAM_FTC_N_G_HAT))) {
+            rc = PAM_FTC_ERR_STATE;
+        } else {
+            pam_ftc_core(in, st, g, res);
+            if (!pam_ftc_all_finite(res, PAM_FTC_N_RES)) {
+                rc = PAM_FTC_ERR_RANGE;
+            } else {
+                int i;
+                out->v = res[PAM_FTC_RES_V];
+                out->s = res[PAM_FTC_RES_S];
+                for (i = 0; i < PAM_FTC_N_P_HAT; ++i) {
+                    st->p_hat[i] = res[PAM_FTC_RES_P_HAT_NEXT + i];
+                }
+                for (i = 0; i < PAM_FTC_N_G_HAT; ++i) {
+                    st->g_hat[i] = res[PAM_FTC_RES_G_HAT_NEXT + i];
+                }
+                rc = PAM_FTC_OK;
+            }
+        }
     }
-    out->v = 0.0f;
-    out->s = 0.0f;
-    if (!pam_ftc_gains_valid(g)) {
-        return PAM_FTC_ERR_GAINS;
-    }
-    if (!(isfinite(in->x1) && isfinite(in->x2) && isfinite(in->yd) && isfinite(in->yd_dot) && isfinite(in->yd_ddot))) {
-        return PAM_FTC_ERR_INPUT;
-    }
-    if (!(pam_ftc_all_finite(st->p_hat, PAM_FTC_N_P_HAT) && pam_ftc_all_finite(st->g_hat, PAM_FTC_N_G_HAT))) {
-        return PAM_FTC_ERR_STATE;
-    }
-    pam_ftc_core(in, st, g, res);
-    if (!pam_ftc_all_finite(res, PAM_FTC_N_RES)) {
-        return PAM_FTC_ERR_RANGE;
-    }
-    out->v = res[PAM_FTC_RES_V];
-    out->s = res[PAM_FTC_RES_S];
-    for (i = 0; i < PAM_FTC_N_P_HAT; ++i) {
-        st->p_hat[i] = res[PAM_FTC_RES_P_HAT_NEXT + i];
-    }
-    for (i = 0; i < PAM_FTC_N_G_HAT; ++i) {
-        st->g_hat[i] = res[PAM_FTC_RES_G_HAT_NEXT + i];
-    }
-    return PAM_FTC_OK;
+    return rc;
 }
