@@ -7,7 +7,7 @@ PY      := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 PARAMS  ?= params/paper.toml
 
-.PHONY: all verify regenerate simulate campaign check-generated firmware pil fuzz cppcheck test clean distclean help
+.PHONY: all verify regenerate simulate campaign bench check-generated firmware pil fuzz cppcheck test clean distclean help
 
 all: verify regenerate simulate  ## the main job: verify the paper, regenerate the C, simulate Section 5
 
@@ -32,6 +32,9 @@ simulate: $(STAMP)  ## Section 5 reproduced: build/figures/, build/summary.json 
 
 campaign: $(STAMP)  ## fault campaigns on Dask: [campaign] scenarios, both regressors -> build/campaign/
 	$(PY) -m simulation.campaign --params $(PARAMS)
+
+bench: $(STAMP)  ## benchmarks: step instructions (callgrind) and ns/call vs baselines, closed loop, tool times
+	$(PY) -m bench --out build/bench.json
 
 # Cortex-M4F cross build and processor-in-the-loop on QEMU (Debian: gcc-arm-none-eabi
 # libnewlib-arm-none-eabi qemu-system-arm); the commands say how to install what is missing.

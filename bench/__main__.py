@@ -1,0 +1,130 @@
+"""`python -m bench [--calls N] [--out build/bench.json] [--quick]`: run the benchmarks, write the
+JSON and print the tables (ratios to baselines measured in the same run; see bench/__init__.py)."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from . import ROOT, run
+
+SECTIONS = ("step", "closed_loop", "tools")
+
+
+def _f(x, fmt=".1f"):
+    return "-" if x is None else format(x, fmt)
+
+
+def step_table(step: dict) -> list[str]:
+    c = step["compiler"]
+    lines = [f"Controller step: {step['records']['n']} records of the Section 5 SIL run; "
+             f"gcc {' '.join(c['cflags'])}; baseline = {step['baseline']}; 'x match' = ratio to the "
+             "hand-written baseline doing the same job (same precision, same checks)",
+             f"{'variant':24s} {'checks':6s} {'Ir/call':>8s} {'x base':>7s} {'x match':>7s}   "
+             f"{'ns/call median [min..max]':>27s} {'x base':>7s} {'x match':>7s}  agree (max rel. err)"]
+    for name, v in step["variants"].items():
+        t = v["time"]["ns_per_call"]
+        a = v["agreement"]
+        err = a["max_componentwise_error"] if a["criterion"] == "componentwise" else a["max_normwise_error"]
+        cases = a.get("contract_cases")
+        agree = ("ok" if a["ok"] else "FAILED") + f" ({a['criterion'][:4]} {err:.1e}"
+        agree += f"; {cases['n_cases']} contract cases {'ok' if cases['ok'] else 'MISMATCH'})" if cases else ")"
+        lines.append(f"{name:24s} {'yes' if v['validates'] else 'no':6s} {v['callgrind']['ir_per_call']:8.1f} "
+                     f"{v['ratio_to_baseline']['ir']:7.2f} {v['ratio_to_match']['ir']:7.2f}   "
+                     f"{t['median']:8.1f} [{t['min']:6.1f}..{t['max']:6.1f}] {'':>3s}"
+                     f"{v['ratio_to_baseline']['ns']:7.2f} {v['ratio_to_match']['ns']:7.2f}  {agree}")
+    h = step["harness_overhead"]
+    t = h["time"]["ns_per_call"]
+    lines.append(f"harness per call (empty step): {h['ir_per_call_whole_loop']:.1f} Ir (whole loop), "
+                 f"{t['median']:.1f} ns [{t['min']:.1f}..{t['max']:.1f}], included in every ns/call above")
+    reps = next(iter(step["variants"].values()))["time"]
+    lines.append(f"timing: {reps['repeats']} interleaved repeats x {reps['calls']} calls; "
+                 "Ir: callgrind, deterministic, inside the entry function and its callees")
+    lines.append("threshold probes (status codes, not required to agree): " + "; ".join(
+        f"{p['input'].split(',')[0]}: " + ", ".join(f"{k}={v}" for k, v in p.items() if k != "input")
+        for p in step["threshold_probes"]["cases"]))
+    return lines
+
+
+def loop_table(loop: dict) -> list[str]:
+    lines = [f"Closed loop, Section 5: {loop['horizon']:g} s at {1 / loop['ts']:g} Hz "
+             f"({loop['repeats']} repeats, median); speedups relative to the SciPy oracle runs",
+             f"{'run':18s} {'steps':>6s} {'seconds median [min..max]':>28s} {'steps/s':>10s} "
+             f"{'x lsoda':>9s} {'x rk45':>9s}"]
+    for name, r in loop["runs"].items():
+        s = r["seconds"]
+        lines.append(f"{name:18s} {r['steps']:6d} {s['median']:10.4f} [{s['min']:.4f}..{s['max']:.4f}] "
+                     f"{r['steps_per_second']:10.3g} {r['speedup_vs_scipy_lsoda']:9.3g} {r['speedup_vs_scipy_rk45']:9.3g}"
+                     + (f"   nfev {r['nfev']}" if "nfev" in r else ""))
+    for k, v in loop["accuracy"].items():
+        if isinstance(v, dict) and "x1" in v:
+            late = (f"; after 2 s: x1 {v['x1_after_2s']:.2e}, x2 {v['x2_after_2s']:.2e}"
+                    if v.get("x1_after_2s") is not None else "")
+            lines.append(f"  max |dx| {k}: x1 {v['x1']:.2e}, x2 {v['x2']:.2e} (t = {v['t_of_max_x2']:.3f} s)"
+                         + late + (f", v {v['v']:.2e}" if "v" in v else ""))
+    return lines
+
+
+def tools_table(tools: dict) -> list[str]:
+    return ["Tools (wall time, subprocess)"] + [
+        f"  {v['command']:45s} median {v['seconds']['median']:.2f} s [{v['seconds']['min']:.2f}..{v['seconds']['max']:.2f}]"
+        f" ({v['repeats']} runs)" for v in tools.values()]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m bench", description=__doc__.split("\n")[0])
+    ap.add_argument("--calls", type=int, default=None,
+                    help="timed calls per repeat of each step variant (default 1000000; --quick 20000)")
+    ap.add_argument("--repeats", type=int, default=None, help="timing repeats (default 7; --quick 5)")
+    ap.add_argument("--out", type=Path, default=ROOT / "build" / "bench.json", help="JSON output (default: %(default)s)")
+    ap.add_argument("--quick", action="store_true",
+                    help="smoke test: few calls, 2 s closed loop, one run of each tool (callgrind counts are "
+                         "the same as in a full run)")
+    ap.add_argument("--sections", default=",".join(SECTIONS),
+                    help=f"comma-separated subset of {','.join(SECTIONS)} (default: all)")
+    ap.add_argument("--keep-build", type=Path, default=None, metavar="DIR",
+                    help="build in DIR and keep it (default: a temporary folder under build/bench/, removed)")
+    args = ap.parse_args(argv)
+    sections = tuple(s.strip() for s in args.sections.split(",") if s.strip())
+    bad = set(sections) - set(SECTIONS)
+    if bad:
+        ap.error(f"unknown sections {sorted(bad)}; choose from {SECTIONS}")
+    result = run(quick=args.quick, calls=args.calls, repeats=args.repeats, sections=sections, keep=args.keep_build)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=1, allow_nan=False) + "\n")
+    m = result["machine"]
+    lines = [f"pam-ftc bench{' (quick)' if result['quick'] else ''}: {m['cpu']} ({m['cpus']} CPUs), load "
+             f"{m['loadavg_start'][0]:.2f} -> {m['loadavg_end'][0]:.2f}; wall-clock numbers are noisy, "
+             "instruction counts are not", ""]
+    if result.get("step"):
+        lines += step_table(result["step"]) + [""]
+    if result.get("closed_loop"):
+        lines += loop_table(result["closed_loop"]) + [""]
+    if result.get("tools"):
+        lines += tools_table(result["tools"]) + [""]
+    if result["targets"]:
+        lines.append("Targets (goals, not assertions)")
+        lines += [f"  [{'met' if t['met'] else 'NOT MET'}] {t['target']}: {t['detail']}" for t in result["targets"]]
+        lines.append("")
+    m4 = result["m4"]
+    if m4["present"]:
+        sm = m4.get("summary")
+        x86 = (result.get("step") or {}).get("variants", {}).get("gen_single")
+        text = (f"{sm['key']}: median {sm['median']} [{sm.get('min')}..{sm.get('max')}] instructions per step"
+                if sm else "keys " + ", ".join(m4["instruction_counts"] or ["none"]))
+        if sm and x86:
+            text += f" (x86-64 gen_single: {x86['callgrind']['ir_per_call']:.1f} Ir/call)"
+        lines.append(f"Cortex-M4 ({m4['path']}): {text}")
+    else:
+        lines.append(f"Cortex-M4 ({m4['path']}): {m4['note']}")
+    lines.append(f"wrote {args.out}")
+    print("\n".join(lines))
+    ok = not result.get("step") or result["step"]["agreement_all_ok"]
+    if not ok:
+        print("error: the variants disagree on the outputs (see agreement in the JSON)", file=sys.stderr)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

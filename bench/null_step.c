@@ -1,0 +1,11 @@
+/* null_step.c -- a step that does nothing: the harness's own per-call cost (python -m bench). */
+#include "pam_ftc.h"
+
+int bench_null_step(pam_ftc_state *st, const pam_ftc_gains *g, const pam_ftc_input *in, pam_ftc_output *out)
+{
+    (void)st;
+    (void)g;
+    (void)in;
+    (void)out;
+    return PAM_FTC_OK;
+}

@@ -1,0 +1,143 @@
+"""Smoke test of the benchmark suite (python -m bench --quick): schema, determinism, agreement.
+
+Nothing here asserts a timing: wall-clock numbers are only checked to be present and positive.
+Instruction counts (callgrind) are deterministic and are compared between two runs.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+
+from conftest import run_module
+
+pytestmark = pytest.mark.skipif(not (shutil.which("valgrind") and shutil.which("gcc")),
+                                reason="the benchmark needs gcc and valgrind")
+
+STEP_VARIANTS = {"gen_double", "gen_double_core", "gen_single", "gen_single_core", "baseline_double",
+                 "baseline_double_noval", "baseline_single", "baseline_single_noval", "baseline_single_libm",
+                 "casadi_emitted", "sympy_cse"}
+LOOP_RUNS = {"sil", "sil_c", "casadi_rk4", "casadi_rk4_eval", "scipy_lsoda", "scipy_rk45"}
+
+
+def _strict_json(text: str):
+    def no_constant(name):
+        raise ValueError(f"non-finite number {name} in bench.json")
+    return json.loads(text, parse_constant=no_constant)
+
+
+def _bench(out, *extra):
+    p = run_module("bench", "--quick", "--out", str(out), *extra)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    return _strict_json(out.read_text()), p.stdout
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("bench")
+    full, table = _bench(tmp / "bench.json")
+    # a second, shorter run of the step section only: its callgrind counts must be identical
+    again, _ = _bench(tmp / "again.json", "--sections", "step", "--calls", "2000", "--repeats", "1")
+    return full, again, table
+
+
+def _stats_ok(s):
+    assert 0 < s["min"] <= s["median"] <= s["max"]
+    assert all(x > 0 for x in s["all"])
+
+
+def test_schema_top_level(runs):
+    full, _, table = runs
+    assert full["schema"] == "pam-ftc-bench/1"
+    assert full["quick"] is True
+    assert {"machine", "inputs", "step", "closed_loop", "tools", "m4", "targets"} <= set(full)
+    assert "Controller step" in table and "Closed loop" in table and "Targets" in table
+
+
+def test_step_variants(runs):
+    full, _, _ = runs
+    step = full["step"]
+    assert step["baseline"] == "baseline_double"
+    assert STEP_VARIANTS <= set(step["variants"])
+    assert step["records"]["n"] == 1024
+    for name, v in step["variants"].items():
+        cg = v["callgrind"]
+        assert isinstance(cg["ir_total"], int) and cg["ir_total"] > 0, name
+        assert isinstance(cg["calls"], int) and cg["calls"] == step["records"]["n"], name
+        assert cg["ir_per_call"] == pytest.approx(cg["ir_total"] / cg["calls"])
+        assert v["time"]["calls"] > 0 and v["time"]["repeats"] >= 5
+        _stats_ok(v["time"]["ns_per_call"])
+        assert v["ratio_to_baseline"]["ir"] > 0 and v["ratio_to_baseline"]["ns"] > 0
+        assert v["ratio_to_match"]["ir"] > 0 and v["ratio_to_match"]["ns"] > 0
+        assert v["precision"] in ("double", "single") and isinstance(v["validates"], bool)
+    assert step["variants"]["baseline_double"]["ratio_to_baseline"]["ir"] == 1.0
+    assert isinstance(step["harness_overhead"]["callgrind_null_entry"]["ir_total"], int)
+    assert "pam_ftc_step" in step["casadi"]["defined_symbols"]
+
+
+def test_all_variants_agree(runs):
+    full, _, _ = runs
+    step = full["step"]
+    assert step["agreement_all_ok"] is True
+    for name, v in step["variants"].items():
+        a = v["agreement"]
+        assert a["ok"] is True and a["all_status_ok"] is True, (name, a)
+        if v["precision"] == "double":
+            assert a["criterion"] == "componentwise" and a["max_componentwise_error"] <= 1e-12, name
+        if v["validates"] and not name.startswith("gen_"):
+            assert a["contract_cases"]["ok"] is True and a["contract_cases"]["n_mismatches"] == 0, name
+            codes = a["contract_cases"]["status_codes_of_generated"]
+            assert {"0", "1", "2", "3", "4"} <= set(codes), codes   # every error path was exercised
+
+
+def test_callgrind_is_deterministic(runs):
+    full, again, _ = runs
+    if (again["inputs"]["generated_sha256"] != full["inputs"]["generated_sha256"]
+            or full["inputs"]["generated_changed_during_run"] or again["inputs"]["generated_changed_during_run"]):
+        pytest.skip("generated/ was regenerated between or during the two runs: different code, different counts")
+    assert again["step"]["records"]["sha256"] == full["step"]["records"]["sha256"]
+    assert again["closed_loop"] is None and again["tools"] is None
+    for name, v in full["step"]["variants"].items():
+        assert again["step"]["variants"][name]["callgrind"]["ir_total"] == v["callgrind"]["ir_total"], name
+    assert (again["step"]["harness_overhead"]["ir_per_call_whole_loop"]
+            == full["step"]["harness_overhead"]["ir_per_call_whole_loop"])
+
+
+def test_closed_loop_schema(runs):
+    full, _, _ = runs
+    loop = full["closed_loop"]
+    assert LOOP_RUNS <= set(loop["runs"])
+    for name, r in loop["runs"].items():
+        assert r["steps"] == round(loop["horizon"] / loop["ts"]), name
+        assert r["steps_per_second"] > 0 and r["speedup_vs_scipy_lsoda"] > 0, name
+        _stats_ok(r["seconds"])
+    assert loop["runs"]["scipy_lsoda"]["speedup_vs_scipy_lsoda"] == 1.0
+    acc = loop["accuracy"]
+    # the SIL loop in C computes what the Python SIL loop computes
+    same = acc["sil_c_vs_sil (same loop in C vs Python)"]
+    assert same["x1"] <= 1e-9 and same["x2"] <= 1e-9 and same["v"] <= 1e-6, same
+    assert acc["scipy_rk45_vs_scipy_lsoda"]["x1"] < 1e-5
+
+
+def test_tools_m4_targets(runs):
+    full, _, _ = runs
+    for name in ("codegen", "derivation"):
+        _stats_ok(full["tools"][name]["seconds"])
+    m4 = full["m4"]
+    assert isinstance(m4["present"], bool)
+    assert ("instruction_counts" in m4) if m4["present"] else ("note" in m4)
+    assert full["targets"]
+    for t in full["targets"]:
+        assert {"target", "value", "goal", "met", "detail"} <= set(t) and isinstance(t["met"], bool)
+
+
+def test_m4_section_reads_any_instruction_keys(tmp_path):
+    from bench import m4_section
+    assert m4_section(tmp_path / "missing.json")["present"] is False
+    report = tmp_path / "report.json"
+    report.write_text(json.dumps({"pil": {"icount": {"median": 379.5, "n": 3}}, "other": 1}))
+    m4 = m4_section(report)
+    assert m4["present"] is True
+    assert m4["instruction_counts"] == {"pil.icount": {"median": 379.5, "n": 3}}
+    assert m4["summary"]["median"] == 379.5
