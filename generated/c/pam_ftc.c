@@ -208,6 +208,21 @@ int pam_ftc_init(pam_ftc_state *st, const pam_ftc_gains *g)
     return rc;
 }
 
+/* Fast acceptance: every gain > 0 and the sum of every gain, input, estimate and result finite. A NaN
+ * or an infinity anywhere makes the sum non-finite (inf + x = inf, inf - inf = NaN), so this accepts
+ * exactly a subset of what the ordered checks in pam_ftc_step accept; finite values whose sum
+ * overflows only take the slow path, which then decides. */
+static int pam_ftc_fast_ok(const pam_ftc_gains *g, const pam_ftc_input *in, const pam_ftc_state *st,
+                           const pam_ftc_real res[PAM_FTC_N_RES])
+{
+    pam_ftc_real sum = g->lambda_s + g->gamma0 + g->gamma1 + g->gamma2 + g->h1 + g->h2 + g->eps_v + g->ts;
+    sum = sum + in->x1 + in->x2 + in->yd + in->yd_dot + in->yd_ddot;
+    sum = sum + st->p_hat[0] + st->p_hat[1] + st->p_hat[2];
+    sum = sum + st->g_hat[0] + st->g_hat[1] + st->g_hat[2] + st->g_hat[3];
+    sum = sum + res[0] + res[1] + res[2] + res[3] + res[4] + res[5] + res[6] + res[7] + res[8];
+    return (g->lambda_s > 0.0) && (g->gamma0 > 0.0) && (g->gamma1 > 0.0) && (g->gamma2 > 0.0) && (g->h1 > 0.0) && (g->h2 > 0.0) && (g->eps_v > 0.0) && (g->ts > 0.0) && isfinite(sum);
+}
+
 int pam_ftc_step(pam_ftc_state *st, const pam_ftc_gains *g,
                  const pam_ftc_input *in, pam_ftc_output *out)
 {
@@ -216,30 +231,34 @@ int pam_ftc_step(pam_ftc_state *st, const pam_ftc_gains *g,
     if ((st == NULL) || (g == NULL) || (in == NULL) || (out == NULL)) {
         rc = PAM_FTC_ERR_ARG;
     } else {
-        out->v = 0.0;
-        out->s = 0.0;
-        if (!pam_ftc_gains_valid(g)) {
+        /* compute first (pure arithmetic on the caller's values), then accept or diagnose */
+        pam_ftc_core(in, st, g, res);
+        if (pam_ftc_fast_ok(g, in, st, res) != 0) {
+            rc = PAM_FTC_OK;
+        } else if (!pam_ftc_gains_valid(g)) {
             rc = PAM_FTC_ERR_GAINS;
         } else if (!(isfinite(in->x1) && isfinite(in->x2) && isfinite(in->yd) && isfinite(in->yd_dot) && isfinite(in->yd_ddot))) {
             rc = PAM_FTC_ERR_INPUT;
         } else if (!(pam_ftc_all_finite(st->p_hat, PAM_FTC_N_P_HAT) && pam_ftc_all_finite(st->g_hat, PAM_FTC_N_G_HAT))) {
             rc = PAM_FTC_ERR_STATE;
+        } else if (!pam_ftc_all_finite(res, PAM_FTC_N_RES)) {
+            rc = PAM_FTC_ERR_RANGE;
         } else {
-            pam_ftc_core(in, st, g, res);
-            if (!pam_ftc_all_finite(res, PAM_FTC_N_RES)) {
-                rc = PAM_FTC_ERR_RANGE;
-            } else {
-                int i;
-                out->v = res[PAM_FTC_RES_V];
-                out->s = res[PAM_FTC_RES_S];
-                for (i = 0; i < PAM_FTC_N_P_HAT; ++i) {
-                    st->p_hat[i] = res[PAM_FTC_RES_P_HAT_NEXT + i];
-                }
-                for (i = 0; i < PAM_FTC_N_G_HAT; ++i) {
-                    st->g_hat[i] = res[PAM_FTC_RES_G_HAT_NEXT + i];
-                }
-                rc = PAM_FTC_OK;
+            rc = PAM_FTC_OK;
+        }
+        if (rc == PAM_FTC_OK) {
+            int i;
+            out->v = res[PAM_FTC_RES_V];
+            out->s = res[PAM_FTC_RES_S];
+            for (i = 0; i < PAM_FTC_N_P_HAT; ++i) {
+                st->p_hat[i] = res[PAM_FTC_RES_P_HAT_NEXT + i];
             }
+            for (i = 0; i < PAM_FTC_N_G_HAT; ++i) {
+                st->g_hat[i] = res[PAM_FTC_RES_G_HAT_NEXT + i];
+            }
+        } else {
+            out->v = 0.0;
+            out->s = 0.0;
         }
     }
     return rc;

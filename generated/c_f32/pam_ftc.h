@@ -34,6 +34,9 @@
  *     PAM_FTC_ERR_STATE  an estimate in *st not finite (a corrupted state)
  *     PAM_FTC_ERR_RANGE  finite inputs whose result would not be finite in this precision
  *                        (e.g. ||x||^2 overflowing); the estimates are not advanced
+ * The outcome is as if checked in this order; the implementation computes first and accepts on one
+ * fast test (every gain > 0 and the sum of all gains, inputs, estimates and results finite), and
+ * runs the ordered checks only when that test fails.
  * So the estimates never become non-finite. Guards: tanh's argument s*G_hat^T w/eps_v may be
  * +-inf for huge s, where tanh is exactly +-1, so it needs none; every output and next estimate
  * is tested with isfinite() before it is committed.
