@@ -133,7 +133,10 @@ def eq21_22_sampled_update(x_hat: sp.Matrix, rate: sp.Expr, forcing: sp.Matrix, 
             expm1 so that small rate*ts loses no digits.
     """
     if method == "euler":
-        return x_hat + ts * (forcing - rate * x_hat)
+        # x_hat + ts*(forcing - rate*x_hat), written as decay*x_hat + ts*forcing so that the
+        # gain product 1 - ts*rate is one shared subexpression of every component
+        decay = 1 - ts * rate
+        return decay * x_hat + ts * forcing
     if method == "exact":
         from sympy.codegen.cfunctions import expm1
         return x_hat - expm1(-rate * ts) * (forcing / rate - x_hat)

@@ -79,7 +79,7 @@ static pam_ftc_real pam_ftc_tanhf(pam_ftc_real x)
     return (x < 0.0f) ? -r : r;
 }
 
-/* The numeric core: CasADi's instruction list of the step (105 instructions),
+/* The numeric core: CasADi's instruction list of the step (94 instructions),
  * printed in single precision. Reads the estimates at the start of the sample. */
 static void pam_ftc_core(const pam_ftc_input *in, const pam_ftc_state *st,
                          const pam_ftc_gains *g, pam_ftc_real res[PAM_FTC_N_RES])
@@ -101,6 +101,7 @@ static void pam_ftc_core(const pam_ftc_input *in, const pam_ftc_state *st,
     pam_ftc_real w14;
     pam_ftc_real w15;
     pam_ftc_real w16;
+    pam_ftc_real w17;
     w0 = st->p_hat[2];
     w1 = st->g_hat[0];
     w2 = st->g_hat[1];
@@ -146,65 +147,54 @@ static void pam_ftc_core(const pam_ftc_input *in, const pam_ftc_state *st,
     w7 = -w7;
     res[0] = w7;
     res[1] = w15;
-    w7 = g->ts;
+    w7 = 1.0f;
     w14 = g->gamma1;
-    w5 = w14*w5;
-    w5 = w5*w15;
-    w11 = w10*w14;
-    w16 = g->h1;
+    w11 = g->h1;
+    w11 = w14*w11;
+    w16 = g->ts;
     w11 = w11*w16;
-    w5 = w5 - w11;
-    w5 = w7*w5;
+    w11 = w7 - w11;
+    w10 = w10*w11;
+    w17 = w14*w16;
+    w5 = w17*w5;
+    w5 = w5*w15;
     w10 = w10 + w5;
     res[2] = w10;
+    w13 = w13*w11;
     w3 = w3*w14;
+    w3 = w3*w16;
     w3 = w3*w15;
-    w10 = w13*w14;
-    w10 = w10*w16;
-    w3 = w3 - w10;
-    w3 = w7*w3;
     w13 = w13 + w3;
     res[3] = w13;
-    w13 = w14*w15;
-    w14 = w0*w14;
-    w14 = w14*w16;
-    w13 = w13 - w14;
-    w13 = w7*w13;
-    w0 = w0 + w13;
+    w0 = w0*w11;
+    w17 = w17*w15;
+    w0 = w0 + w17;
     res[4] = w0;
     w0 = g->gamma2;
+    w17 = g->h2;
+    w17 = w0*w17;
+    w17 = w17*w16;
+    w7 = w7 - w17;
+    w1 = w1*w7;
+    w0 = w0*w16;
     w15 = fabsf(w15);
-    w13 = w0*w15;
-    w14 = w1*w0;
-    w16 = g->h2;
-    w14 = w14*w16;
-    w13 = w13 - w14;
-    w13 = w7*w13;
-    w1 = w1 + w13;
+    w16 = w0*w15;
+    w1 = w1 + w16;
     res[5] = w1;
+    w2 = w2*w7;
     w6 = w0*w6;
     w6 = w6*w15;
-    w1 = w2*w0;
-    w1 = w1*w16;
-    w6 = w6 - w1;
-    w6 = w7*w6;
     w2 = w2 + w6;
     res[6] = w2;
+    w8 = w8*w7;
     w4 = w0*w4;
     w4 = w4*w15;
-    w2 = w8*w0;
-    w2 = w2*w16;
-    w4 = w4 - w2;
-    w4 = w7*w4;
     w8 = w8 + w4;
     res[7] = w8;
-    w12 = w0*w12;
-    w12 = w12*w15;
-    w0 = w9*w0;
-    w0 = w0*w16;
-    w12 = w12 - w0;
-    w7 = w7*w12;
-    w9 = w9 + w7;
+    w9 = w9*w7;
+    w0 = w0*w12;
+    w0 = w0*w15;
+    w9 = w9 + w0;
     res[8] = w9;
 }
 
