@@ -731,6 +731,45 @@ def m4_section(report: Path = M4_REPORT) -> dict:
             "note": None if sections else "no key matching instr|icount|cycle found"}
 
 
+def bench_m4(out: Path, reps: int = 20) -> dict:
+    """Instructions per step on the emulated Cortex-M4 (QEMU -icount, firmware/ PIL harness) for the
+    generated single build and for the hand-written single baseline (bench/baseline/baseline.c with
+    the same portable tanh), both driven by the same closed-loop sequence and cases."""
+    from firmware import tools as fw_tools
+    from firmware.pil import pil
+    try:
+        fw_tools.require(cross=True, qemu=True, native=True)
+    except fw_tools.MissingTool as exc:   # says what to install
+        return {"present": False, "note": f"Cortex-M4 tools missing ({exc})"}
+    shim = out / "baseline_src" / "pam_ftc.c"
+    shim.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy(GEN_SINGLE / "pam_ftc.h", shim.parent / "pam_ftc.h")
+    shim.write_text("/* the baseline as pam_ftc_step, beside the generated init/defaults (bench only) */\n"
+                    "#define pam_ftc_step pam_ftc_step_generated\n"
+                    f"#include \"{GEN_SINGLE / 'pam_ftc.c'}\"\n#undef pam_ftc_step\n"
+                    "#define BL_SINGLE 1\n#define bl_step pam_ftc_step\n"
+                    f"#include \"{ROOT / 'bench' / 'baseline' / 'baseline.c'}\"\n")
+    res = {"present": True, "reps": reps}
+    for name, src in (("generated_single", GEN_SINGLE / "pam_ftc.c"), ("baseline_single", shim)):
+        rep = pil(out / name, source=src, reps=reps, trace_steps=0)
+        ins = rep.get("instructions", {})
+        res[name] = {k: ins.get(k) for k in ("median", "max", "min", "mean")}
+        res[name]["bit_identical_with_x86"] = rep.get("bit_identical")
+    g, b = res["generated_single"]["median"], res["baseline_single"]["median"]
+    res["ratio_median"] = g / b if g and b else None
+    return res
+
+
+def m4_targets(m4: dict) -> list[dict]:
+    if not m4.get("present") or "generated_single" not in m4:
+        return []
+    g, b = m4["generated_single"]["median"], m4["baseline_single"]["median"]
+    return [{"target": "gen_single M4 instructions <= 1.10 x baseline_single (Cortex-M4, QEMU icount)",
+             "value": g / b, "goal": 1.10, "met": g / b <= 1.10, "detail": f"median {g:.1f} vs {b:.1f}"},
+            {"target": "gen_single <= 150 instructions per step on the M4, tanh included", "value": g,
+             "goal": 150.0, "met": g <= 150, "detail": f"median {g:.1f}, max {m4['generated_single']['max']:.1f}"}]
+
+
 # --------------------------------------------------------------------------------------------
 # Targets and the whole run
 # --------------------------------------------------------------------------------------------
@@ -819,7 +858,7 @@ def run(quick: bool = False, calls: int | None = None, repeats: int | None = Non
     result["inputs"]["generated_changed_during_run"] = end != result["inputs"]["generated_sha256"]
     if result["inputs"]["generated_changed_during_run"]:
         log("warning: generated/ changed while the benchmark ran; the numbers mix two versions")
-    result["m4"] = m4_section()
-    result["targets"] = targets(result["step"], result["closed_loop"])
+    result["m4"] = bench_m4(work.parent / "m4") if ("m4" in sections and not quick) else m4_section()
+    result["targets"] = targets(result["step"], result["closed_loop"]) + m4_targets(result["m4"])
     result["machine"]["loadavg_end"] = list(os.getloadavg())
     return result

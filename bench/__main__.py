@@ -9,7 +9,7 @@ from pathlib import Path
 
 from . import ROOT, run
 
-SECTIONS = ("step", "closed_loop", "tools")
+SECTIONS = ("step", "closed_loop", "tools", "m4")   # m4 is skipped by --quick
 
 
 def _f(x, fmt=".1f"):
@@ -108,16 +108,22 @@ def main(argv: list[str] | None = None) -> int:
         lines += [f"  [{'met' if t['met'] else 'NOT MET'}] {t['target']}: {t['detail']}" for t in result["targets"]]
         lines.append("")
     m4 = result["m4"]
-    if m4["present"]:
+    if m4.get("present") and "generated_single" in m4:        # measured in this run
+        gm, bm = m4["generated_single"], m4["baseline_single"]
+        lines.append(f"Cortex-M4 (QEMU icount, {m4['reps']} repetitions per step): generated single median "
+                     f"{gm['median']:.1f} [{gm['min']:.1f}..{gm['max']:.1f}], baseline single median "
+                     f"{bm['median']:.1f} [{bm['min']:.1f}..{bm['max']:.1f}] instructions per step, "
+                     f"ratio {m4['ratio_median']:.2f}")
+    elif m4.get("present"):                                    # read from build/firmware/report.json
         sm = m4.get("summary")
         x86 = (result.get("step") or {}).get("variants", {}).get("gen_single")
         text = (f"{sm['key']}: median {sm['median']} [{sm.get('min')}..{sm.get('max')}] instructions per step"
-                if sm else "keys " + ", ".join(m4["instruction_counts"] or ["none"]))
+                if sm else "keys " + ", ".join(m4.get("instruction_counts") or ["none"]))
         if sm and x86:
             text += f" (x86-64 gen_single: {x86['callgrind']['ir_per_call']:.1f} Ir/call)"
         lines.append(f"Cortex-M4 ({m4['path']}): {text}")
     else:
-        lines.append(f"Cortex-M4 ({m4['path']}): {m4['note']}")
+        lines.append(f"Cortex-M4: {m4.get('note')}")
     lines.append(f"wrote {args.out}")
     print("\n".join(lines))
     ok = not result.get("step") or result["step"]["agreement_all_ok"]
