@@ -2,12 +2,12 @@
 from __future__ import annotations
 
 import argparse
-import difflib
 import sys
 import time
 from pathlib import Path
 
 from derivation.params import DEFAULT_PARAMS, ParamsError, load_params
+from derivation.report import diff_against_disk
 
 from .emit import render_tree, write_tree
 
@@ -16,13 +16,8 @@ DEFAULT_OUT = Path(__file__).resolve().parent.parent / "generated"
 
 def diff_tree(files: dict[str, str], out: Path) -> list[str]:
     """Unified diff of the rendered files against those under ``out`` (missing files included)."""
-    lines: list[str] = []
-    for rel in sorted(files):
-        path = out / rel
-        old = path.read_text(encoding="utf-8") if path.exists() else ""
-        if old != files[rel]:
-            lines += difflib.unified_diff(old.splitlines(keepends=True), files[rel].splitlines(keepends=True),
-                                          f"committed/{rel}", f"regenerated/{rel}")
+    lines = diff_against_disk({out / rel: files[rel] for rel in sorted(files)},
+                              label=lambda p: p.relative_to(out).as_posix())
     folders = {rel.split("/")[0] for rel in files}
     for folder in sorted(folders):
         for path in sorted((out / folder).glob("*")) if (out / folder).is_dir() else []:

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import argparse
-import difflib
 import os
 import sys
 from collections import Counter
@@ -10,7 +9,7 @@ from pathlib import Path
 
 from .checks import Context, run_all
 from .params import DEFAULT_PARAMS, ParamsError, load_params
-from .report import report_json, report_md, write_atomic
+from .report import diff_against_disk, report_json, report_md, write_atomic
 from .scenario import ControlDirectionError, scenario_values
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "generated" / "derivation"
@@ -57,14 +56,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _check(files: dict[Path, str]) -> int:
-    stale = False
-    for path, text in files.items():
-        old = path.read_text(encoding="utf-8") if path.exists() else ""
-        if old != text:
-            stale = True
-            sys.stdout.writelines(difflib.unified_diff(old.splitlines(keepends=True), text.splitlines(keepends=True),
-                                                       f"committed/{path.name}", f"regenerated/{path.name}"))
-    if stale:
+    diff = diff_against_disk(files)
+    sys.stdout.writelines(diff)
+    if diff:
         print("error: the derivation report differs from a fresh run; update it with `make verify`", file=sys.stderr)
         return 1
     print("derivation report is current")

@@ -1,6 +1,7 @@
 """Write generated/derivation/report.md and report.json: deterministic, atomic, read beside the paper."""
 from __future__ import annotations
 
+import difflib
 import json
 import os
 import tempfile
@@ -142,6 +143,17 @@ def report_md(ctx: Context, checks: list[Check]) -> str:
     lines += ["", "## Units", "", "| parameter | unit |", "|---|---|"]
     lines += [f"| {k} | {u} |" for k, u in UNITS]
     return "\n".join(lines) + "\n"
+
+
+def diff_against_disk(files: dict[Path, str], label=lambda p: p.name) -> list[str]:
+    """Unified diff of each rendered text against the file on disk (a missing file diffs as empty)."""
+    lines: list[str] = []
+    for path, text in files.items():
+        old = path.read_text(encoding="utf-8") if path.exists() else ""
+        if old != text:
+            lines += difflib.unified_diff(old.splitlines(keepends=True), text.splitlines(keepends=True),
+                                          f"committed/{label(path)}", f"regenerated/{label(path)}")
+    return lines
 
 
 def write_atomic(files: dict[Path, str]) -> None:

@@ -21,8 +21,10 @@ import sys
 import time
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import sympy as sp
+from tqdm import tqdm
 
 from derivation import symbols as S
 from derivation.model import eq7_state_space
@@ -101,10 +103,9 @@ def _slice(sc: dict, idx: slice) -> dict:
     return {k: v[idx] for k, v in sc.items()}
 
 
-def plant_function(params) -> "ca.Function":
+def plant_function(params) -> ca.Function:
     """Plant (7) as an SX Function (x1, x2, u, a_sin, a_sgn) -> x2_dot, from the derivation: eq (7) with
     rho = 1, phi = 0 and v = the applied input u, and Section 5's disturbance with free amplitudes."""
-    import casadi as ca
     from codegen.bridge import Translator
     vals = scenario_values(params)
     a_sin, a_sgn = sp.symbols("a_sin a_sgn", real=True)
@@ -208,39 +209,16 @@ def run_campaign(params_path: Path, regressor: str, n: int | None = None, worker
     with Client(scheduler or cluster) as client:
         futures = [client.submit(run_batch, str(params_path), ch, regressor, pure=False) for ch in chunks]
         parts = []
-        bar = _Progress(len(futures), f"campaign ({regressor} regressor)", progress)
-        for fut in as_completed(futures):
-            parts.append(fut.result())
-            bar.update()
-        bar.close()
+        with tqdm(total=len(futures), desc=f"campaign ({regressor} regressor)", unit="batch",
+                  disable=not progress) as bar:
+            for fut in as_completed(futures):
+                parts.append(fut.result())
+                bar.update()
     if cluster is not None:
         cluster.close()
     merged = {k: np.concatenate([p[k] for p in parts]) for k in COLUMNS}
     order = np.argsort(merged["id"], kind="stable")
     return {k: v[order] for k, v in merged.items()}
-
-
-class _Progress:
-    """tqdm if installed, else a line per completed batch; silent when disabled."""
-
-    def __init__(self, total: int, desc: str, enabled: bool):
-        self.enabled, self.total, self.done, self.desc = enabled, total, 0, desc
-        try:
-            from tqdm import tqdm
-            self.bar = tqdm(total=total, desc=desc, unit="batch", disable=not enabled)
-        except ImportError:
-            self.bar = None
-
-    def update(self):
-        self.done += 1
-        if self.bar is not None:
-            self.bar.update()
-        elif self.enabled:
-            print(f"{self.desc}: {self.done}/{self.total} batches", file=sys.stderr)
-
-    def close(self):
-        if self.bar is not None:
-            self.bar.close()
 
 
 def write_csv(path: Path, cols: dict) -> None:
