@@ -86,17 +86,23 @@ def eq14_lambdas_of(phi_abs, rho_min, a_sin, a_sgn, eta, amplitude, omega, regre
     return lam0, np.abs(a_sin) / eta, 0.0 * lam0
 
 
-def theorem1_s_bound(eta, omega1, gains, lam, beta, regressor: str):
-    """Theorem 1's bound (23) sqrt(2 eta mu2/mu1), derived mu2, for arrays of scenarios.
+def theorem1_p(eta, omega1, lambda_s, regressor: str) -> tuple:
+    """The true (constant) p of the corrected proof: [lambda_s, omega1, -1]/eta ('reference') or
+    [lambda_s, omega1, 0]/eta ('paper', the reference acceleration moved into lambda0)."""
+    return lambda_s / eta, omega1 / eta, (-1.0 / eta if regressor == "reference" else 0.0 * eta)
 
-    p = [lambda_s, omega1, -1]/eta ('reference') or [lambda_s, omega1, 0]/eta ('paper', with the
-    reference acceleration in lambda0); G = [lambda0, lambda1, lambda2, beta].
-    """
-    p3 = -1.0 / eta if regressor == "reference" else 0.0 * eta
-    p_sq = (gains.lambda_s / eta) ** 2 + (omega1 / eta) ** 2 + p3**2
-    G_sq = lam[0] ** 2 + lam[1] ** 2 + lam[2] ** 2 + beta**2
-    mu1, mu2 = eq31_mu(eta, gains.gamma0, gains.gamma1, gains.gamma2, gains.h1, gains.h2, gains.eps_v,
-                       p_sq, G_sq, float(lemma1_kappa()))
+
+def theorem1_mu(eta, gains, p, G, kappa_value, g_coef: float = 0.5):
+    """Eq (31)'s mu1, mu2 for the true p and G = [lambda0, lambda1, lambda2, beta] (arrays allowed)."""
+    p_sq, G_sq = sum(x * x for x in p), sum(x * x for x in G)
+    return eq31_mu(eta, gains.gamma0, gains.gamma1, gains.gamma2, gains.h1, gains.h2, gains.eps_v,
+                   p_sq, G_sq, kappa_value, g_coef=g_coef)
+
+
+def theorem1_s_bound(eta, omega1, gains, lam, beta, regressor: str):
+    """Theorem 1's bound (23) sqrt(2 eta mu2/mu1), derived mu2, for arrays of scenarios."""
+    mu1, mu2 = theorem1_mu(eta, gains, theorem1_p(eta, omega1, gains.lambda_s, regressor), (*lam, beta),
+                           float(lemma1_kappa()))
     return np.sqrt(2 * eta * mu2 / mu1)
 
 
@@ -117,15 +123,11 @@ def scenario_values(params: Params) -> ScenarioValues:
     beta = (max(f.rho_inf, f.rho_inf + f.rho_amp) - f.rho_min) / f.rho_min
     bounds = {}
     for regressor in ("reference", "paper"):
-        lam = eq14_lambdas(params, eta, regressor)
-        p3 = -1.0 / eta if regressor == "reference" else 0.0
-        p = (g.lambda_s / eta, omega1 / eta, p3)
-        G = (*lam, beta)
-        p_sq, G_sq = sum(x * x for x in p), sum(x * x for x in G)
-        gains = (eta, g.gamma0, g.gamma1, g.gamma2, g.h1, g.h2, g.eps_v, p_sq, G_sq)
-        mu1, mu2 = (float(m) for m in eq31_mu(*gains, kappa))
-        mu2_printed = float(eq31_mu(*gains, float(KAPPA_PRINTED), g_coef=1.0)[1])
-        bounds[regressor] = Bound(p, tuple(float(x) for x in G), mu1, mu2, mu2_printed,
+        p = tuple(float(x) for x in theorem1_p(eta, omega1, g.lambda_s, regressor))
+        G = tuple(float(x) for x in (*eq14_lambdas(params, eta, regressor), beta))
+        mu1, mu2 = (float(m) for m in theorem1_mu(eta, g, p, G, kappa))
+        mu2_printed = float(theorem1_mu(eta, g, p, G, float(KAPPA_PRINTED), g_coef=1.0)[1])
+        bounds[regressor] = Bound(p, G, mu1, mu2, mu2_printed,
                                   math.sqrt(2 * eta * mu2 / mu1), math.sqrt(2 * eta * mu2_printed / mu1))
     return ScenarioValues(omega1, omega2, omega2_printed, eta, kappa, beta, phi_value(params), bounds)
 
