@@ -35,6 +35,17 @@ class Translator:
     def __init__(self, symbols: Mapping[sp.Symbol, ca.SX]):
         self.symbols = dict(symbols)
         self._memo: dict[sp.Basic, ca.SX] = {}
+        self._held: dict[type, tuple[ca.SX, list[ca.SX]]] = {}
+
+    def hold(self, func: type, value: ca.SX) -> list[ca.SX]:
+        """Translate every later call of ``func`` (e.g. sp.tanh) to the symbol ``value`` instead.
+
+        Returns the list that collects the translated arguments, one per distinct call, so that the
+        caller can compute the held function itself (codegen/certify.py cuts the step at its tanh).
+        """
+        args: list[ca.SX] = []
+        self._held[func] = (value, args)
+        return args
 
     def __call__(self, expr) -> ca.SX:
         if isinstance(expr, sp.MatrixBase):
@@ -65,14 +76,13 @@ class Translator:
                 out = out + self(a)
             return out
         if isinstance(e, sp.Mul):
-            if e.args[0] == -1 and len(e.args) == 2:
-                return -self(e.args[1])
-            out = self(e.args[0])
-            for a in e.args[1:]:
-                out = out * self(a)
-            return out
+            return self._mul(e)
         if isinstance(e, sp.Pow):
             return self._pow(e)
+        if type(e) in self._held:
+            value, args = self._held[type(e)]
+            args.append(self(e.args[0]))
+            return value
         if type(e) in _FUNCTIONS:
             return _FUNCTIONS[type(e)](*[self(a) for a in e.args])
         if isinstance(e, (sp.Max, sp.Min)):
@@ -94,6 +104,36 @@ class Translator:
         if isinstance(e, sp.Piecewise):
             return self._piecewise(list(e.args))
         raise TranslationError(f"cannot translate {type(e).__name__}: {e}")
+
+    def assign(self, assignments) -> None:
+        """Translate a straight-line program (derivation's StepProgram.assignments) in order: each
+        named intermediate becomes one SX node that later expressions refer to by its symbol."""
+        for sym, expr in assignments:
+            if sym in self.symbols:
+                raise TranslationError(f"{sym} is assigned twice (or is an input)")
+            self.symbols[sym] = self(expr)
+
+    def _mul(self, e: sp.Mul) -> ca.SX:
+        """A product as (numerator)/(denominator), one division; a leading -1 becomes a negation.
+
+        SymPy writes a/b as Mul(a, Pow(b, -1)); translating the Pow alone would cost a division for
+        1/b and a multiplication, and round twice.
+        """
+        args = list(e.args)
+        negate = args[0] == -1
+        if negate:
+            args = args[1:]
+        num = [a for a in args if not (isinstance(a, sp.Pow) and a.exp == -1)]
+        den = [a.base for a in args if isinstance(a, sp.Pow) and a.exp == -1]
+        out = self(num[0]) if num else ca.SX(1.0)
+        for a in num[1:]:
+            out = out * self(a)
+        if den:
+            d = self(den[0])
+            for a in den[1:]:
+                d = d * self(a)
+            out = out / d
+        return -out if negate else out
 
     def _pow(self, e: sp.Pow) -> ca.SX:
         base, exp = self(e.base), e.exp

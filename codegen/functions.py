@@ -15,7 +15,7 @@ import casadi as ca
 import sympy as sp
 
 from derivation import symbols as S
-from derivation.control_law import TS, control_law, controller_step as sym_controller_step
+from derivation.control_law import TS, control_law, controller_step_program
 from derivation.model import eq7_state_space, nonlinear_x2_dot, eq6_faulty_input
 from derivation.params import Params
 from derivation.scenario import physical_subs, scenario_values, section5_signals
@@ -61,13 +61,40 @@ def controller_law(regressor: str = "paper") -> ca.Function:
 
 @functools.lru_cache(maxsize=None)
 def controller_step(regressor: str = "paper", discretization: str = "euler") -> ca.Function:
-    """Sampled controller step of the C contract (layout.STEP_INPUTS -> layout.STEP_OUTPUTS)."""
+    """Sampled controller step of the C contract (layout.STEP_INPUTS -> layout.STEP_OUTPUTS).
+
+    Translated from derivation's StepProgram (the named intermediates of (8)-(22)), so that CasADi
+    forms each gain product and shared quantity once; equal to derivation.control_law.controller_step.
+    """
     sx, mapping, names = _step_inputs()
     tr = Translator(mapping)
-    step = sym_controller_step(regressor, discretization)
-    outs = [tr(step.law.v), tr(step.law.s), tr(step.p_hat_next), tr(step.g_hat_next)]
-    outs = ca.cse(outs)
+    prog = controller_step_program(regressor, discretization)
+    tr.assign(prog.assignments)
+    outs = ca.cse([tr(prog.v), tr(prog.s), tr(prog.p_hat_next), tr(prog.g_hat_next)])
     return ca.Function("pam_ftc_step", sx, outs, names, [m.name for m in STEP_OUTPUTS])
+
+
+@functools.lru_cache(maxsize=None)
+def controller_step_split(regressor: str = "paper", discretization: str = "euler") -> ca.Function:
+    """controller_step with its one tanh cut out, for the certified fast path (codegen/certify.py).
+
+    Inputs: layout.STEP_INPUTS, then ``tanh_value``; outputs: layout.STEP_OUTPUTS with v written in
+    terms of tanh_value, then ``tanh_arg`` (s*G_hat^T w/eps_v). With tanh_value = tanh(tanh_arg) every
+    output is the same expression tree as controller_step's, hence the same bits. Work variables are
+    not reused (live_variables off), so the instruction list can be split and reordered safely.
+    """
+    sx, mapping, names = _step_inputs()
+    t = ca.SX.sym("tanh_value")
+    tr = Translator(mapping)
+    args = tr.hold(sp.tanh, t)
+    prog = controller_step_program(regressor, discretization)
+    tr.assign(prog.assignments)
+    outs = [tr(prog.v), tr(prog.s), tr(prog.p_hat_next), tr(prog.g_hat_next)]
+    if len(args) != 1:
+        raise ValueError(f"the step has {len(args)} tanh calls; the certified fast path handles exactly one")
+    outs = ca.cse(outs + args)
+    return ca.Function("pam_ftc_step_split", sx + [t], outs, names + ["tanh_value"],
+                       [m.name for m in STEP_OUTPUTS] + ["tanh_arg"], {"live_variables": False})
 
 
 def closed_loop_rhs(params: Params, plant: str = "linear", regressor: str | None = None) -> ca.Function:

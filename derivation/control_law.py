@@ -161,3 +161,68 @@ def controller_step(regressor: str = "paper", discretization: str = "euler") -> 
     p_next = eq21_22_sampled_update(S.p_hat, S.h1 * S.gamma1, S.gamma1 * law.s * law.phi, TS, discretization)
     g_next = eq21_22_sampled_update(S.g_hat, S.h2 * S.gamma2, S.gamma2 * sp.Abs(law.s) * law.w, TS, discretization)
     return ControllerStep(law, p_next, g_next)
+
+
+@dataclass(frozen=True)
+class StepProgram:
+    """The sampled step (18)-(22) as a straight-line program over the paper's named quantities.
+
+    ``assignments`` are (symbol, expression) pairs in order; each expression is in the step's inputs
+    and the symbols assigned before it. ``v``, ``s``, ``p_hat_next``, ``g_hat_next`` are in the same
+    terms. SymPy flattens sums and products, so the flat :func:`controller_step` loses the grouping
+    a tight implementation needs; this form keeps it: s phi enters (21) through the one gain product
+    b1 = k1 s and the decay a1 = 1 - h1 k1, k1 = gamma1 ts (Euler), p_hat^T phi is formed once and
+    shared by v_a and |v_a|, and so on. :meth:`inline` gives back expressions equal to
+    :func:`controller_step`'s (tests/test_codegen_functions.py checks the difference is 0).
+    """
+    assignments: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    v: sp.Expr
+    s: sp.Expr
+    p_hat_next: sp.Matrix
+    g_hat_next: sp.Matrix
+
+    def inline(self) -> tuple[sp.Expr, sp.Expr, sp.Matrix, sp.Matrix]:
+        """(v, s, p_hat_next, g_hat_next) with every named intermediate substituted away."""
+        outs = [self.v, self.s, self.p_hat_next, self.g_hat_next]
+        for sym, expr in reversed(self.assignments):
+            outs = [o.subs(sym, expr) for o in outs]
+        return tuple(outs)
+
+
+def controller_step_program(regressor: str = "paper", discretization: str = "euler") -> StepProgram:
+    """Eqs (8), (9), (13), (17)-(22) sampled, as a :class:`StepProgram` (same math as controller_step)."""
+    if discretization not in DISCRETIZATIONS:
+        raise ValueError(f"discretization must be one of {DISCRETIZATIONS}, got {discretization!r}")
+    q = sp.Symbol
+    e2, s, sigma_a, nx2, nx, g_w, v_ar, v_r = (q("e_2"), q("s"), q("sigma_a"), q("xnorm2"), q("xnorm"),
+                                               q("g_w"), q("v_ar"), q("v_r"))
+    prog: list[tuple[sp.Symbol, sp.Expr]] = [
+        (e2, S.x2 - S.x2d),                                   # (8)
+        (s, S.lambda_s * (S.x1 - S.x1d) + e2),                # (9)
+    ]
+    phi = eq13_regressor(regressor).subs(S.x2 - S.x2d, e2)    # (13), e2 by name
+    prog += [
+        (sigma_a, (S.p_hat.T * phi)[0]),                      # -v_a, (19)
+        (nx2, S.x1**2 + S.x2**2),
+        (nx, sp.sqrt(nx2)),
+    ]
+    w = sp.Matrix([1, nx, nx2, sp.Abs(sigma_a)])              # (17): |v_a| = |p_hat^T phi|
+    prog += [
+        (g_w, (S.g_hat.T * w)[0]),                            # G_hat^T w
+        (v_ar, -S.gamma0 * s - sigma_a),                      # (18) without v_r
+        (v_r, -g_w * sp.tanh(s * g_w / S.eps_v)),             # (20)
+    ]
+    nexts = []
+    for name, x_hat, gain, h, forcing_dir, size in (("1", S.p_hat, S.gamma1, S.h1, phi, 3),
+                                                     ("2", S.g_hat, S.gamma2, S.h2, w, 4)):
+        mag = s if name == "1" else sp.Abs(s)                 # (21): s phi;  (22): |s| w
+        if discretization == "euler":
+            k, a, b = q("k_" + name), q("a_" + name), q("b_" + name)   # k = gamma ts, shared by a and b
+            prog += [(k, gain * TS), (a, 1 - h * k), (b, k * mag)]
+            nexts.append(sp.Matrix([a * x_hat[i] + b * forcing_dir[i] for i in range(size)]))
+        else:
+            from sympy.codegen.cfunctions import expm1
+            m, c = q("m_" + name), q("c_" + name)             # x - m (c w - x), m = e^(-rate ts) - 1
+            prog += [(m, expm1(-TS * h * gain)), (c, mag / h)]
+            nexts.append(sp.Matrix([x_hat[i] - m * (c * forcing_dir[i] - x_hat[i]) for i in range(size)]))
+    return StepProgram(tuple(prog), v_ar + v_r, s, nexts[0], nexts[1])
