@@ -23,7 +23,7 @@ import numpy as np
 from derivation.params import Params
 
 from . import portable_math as pm
-from .functions import controller_step
+from .certify import Certificate, describe, step_certificate
 from .layout import GAINS, INPUT, OUTPUT, STATE, STEP_INPUTS, STEP_OUTPUTS
 
 GENERATOR_VERSION = "0.1.0"
@@ -79,14 +79,14 @@ _INPUT_PREFIX = {**{m.name: "in->" for m in INPUT}, **{m.name: "st->" for m in S
                  **{m.name: "g->" for m in GAINS}}
 
 
-def core_statements(f: ca.Function, prec: Precision) -> tuple[list[str], list[str]]:
-    """The step's instruction list as C; returns (declared temporaries, statements).
+def core_statements(cert: Certificate, prec: Precision) -> list[str]:
+    """The whole numeric core as C (no checks): the instructions before tanh, then tanh and the tail.
 
-    Inputs read the API structs (in->, st->, g->); outputs write res[k] in layout.STEP_OUTPUTS order.
+    Inputs read the API structs (in->, st->, g->); outputs write res[k] in layout.STEP_OUTPUTS order,
+    v last (after tanh), so that nothing computed before the call has to survive it in a register.
     """
-    offsets = np.cumsum([0] + [m.size for m in STEP_OUTPUTS]).tolist()
-    return print_statements(f, prec, _lvalues(STEP_INPUTS, _INPUT_PREFIX),
-                            lambda o, nz: f"res[{offsets[o] + nz}]")
+    parts = fast_path_statements(cert, prec)
+    return parts["pre"] + parts["core_post"]
 
 
 def print_statements(f: ca.Function, prec: Precision, inputs: list[list[str]], output) -> tuple[list[str], list[str]]:
@@ -94,28 +94,63 @@ def print_statements(f: ca.Function, prec: Precision, inputs: list[list[str]], o
 
     ``inputs[i][nz]`` is the C expression of input i's nonzero nz; ``output(o, nz)`` the lvalue of an output.
     """
-    one, zero = prec.literal(1.0), prec.literal(0.0)
     lines, used = [], set()
     for k in range(f.n_instructions()):
-        op = _OPS[f.instruction_id(k)]
-        a, r = f.instruction_input(k), f.instruction_output(k)
-        if op == "INPUT":
-            used.add(r[0])
-            lines.append(f"w{r[0]} = {inputs[a[0]][a[1]]};")
-        elif op == "OUTPUT":
-            lines.append(f"{output(r[0], r[1])} = w{a[0]};")
-        elif op == "CONST":
-            used.add(r[0])
-            lines.append(f"w{r[0]} = {prec.literal(f.instruction_constant(k))};")
-        elif op in _UNARY or op in _BINARY:
-            table = _UNARY if op in _UNARY else _BINARY
-            args = [f"w{i}" for i in a[: 1 if op in _UNARY else 2]]
-            used.add(r[0])
-            lines.append(f"w{r[0]} = " + table[op].format(*args, f=prec.fsuffix, one=one, zero=zero,
-                                                          tanh=prec.tanh) + ";")
-        else:
-            raise NotImplementedError(f"CasADi operation OP_{op} has no C printer in codegen/emit.py")
+        line, slot = print_instruction(f, k, prec, lambda i: f"w{i}", inputs, output)
+        if slot is not None:
+            used.add(slot)
+        lines.append(line)
     return [f"w{i}" for i in sorted(used)], lines
+
+
+def print_instruction(f: ca.Function, k: int, prec: Precision, name, inputs, output,
+                      declare: str = "") -> tuple[str, int | None]:
+    """Instruction k of ``f`` as one C statement; returns it and the work slot it writes (None for OUTPUT).
+
+    ``name(slot)`` is the C name of a work slot; ``declare``, if given (e.g. "const double "), makes
+    the statement a declaration (for instruction lists without reused slots).
+    """
+    one, zero = prec.literal(1.0), prec.literal(0.0)
+    op = _OPS[f.instruction_id(k)]
+    a, r = f.instruction_input(k), f.instruction_output(k)
+    if op == "OUTPUT":
+        return f"{output(r[0], r[1])} = {name(a[0])};", None
+    lhs = f"{declare}{name(r[0])} = "
+    if op == "INPUT":
+        return lhs + f"{inputs[a[0]][a[1]]};", r[0]
+    if op == "CONST":
+        return lhs + f"{prec.literal(f.instruction_constant(k))};", r[0]
+    if op in _UNARY or op in _BINARY:
+        table = _UNARY if op in _UNARY else _BINARY
+        args = [name(i) for i in a[: 1 if op in _UNARY else 2]]
+        return lhs + table[op].format(*args, f=prec.fsuffix, one=one, zero=zero, tanh=prec.tanh) + ";", r[0]
+    raise NotImplementedError(f"CasADi operation OP_{op} has no C printer in codegen/emit.py")
+
+
+def fast_path_statements(cert: Certificate, prec: Precision) -> dict[str, list[str]]:
+    """The certified fast path (codegen/certify.py) as C, in four parts:
+
+    pre:  every instruction before tanh, as const declarations; results into res[], tanh's argument
+          into tanh_arg;
+    hi, lo: the instructions after tanh evaluated at tanh = +1 and -1, ending in v_hi and v_lo;
+    post: tanh(tanh_arg) and the same instructions, ending in out->v.
+    """
+    f = cert.function
+    offsets = np.cumsum([0] + [m.size for m in STEP_OUTPUTS]).tolist()
+    inputs = _lvalues(STEP_INPUTS, _INPUT_PREFIX) + [[None]]
+    decl = "const pam_ftc_real "
+    res = lambda o, nz: "tanh_arg" if o == cert.tanh_arg_output else f"res[{offsets[o] + nz}]"
+    pre = [print_instruction(f, k, prec, lambda i: f"w{i}", inputs, res, decl)[0] for k in cert.pre]
+    post_slots = {f.instruction_output(k)[0] for k in cert.post if _OPS[f.instruction_id(k)] != "OUTPUT"}
+
+    def tail(suffix: str, tanh_value: str, v_lvalue: str) -> list[str]:
+        name = lambda i: f"w{i}{suffix}" if i in post_slots else f"w{i}"
+        ins = inputs[:-1] + [[tanh_value]]
+        return [print_instruction(f, k, prec, name, ins, lambda o, nz: v_lvalue, decl)[0] for k in cert.post]
+
+    tanh = f"{prec.tanh}(tanh_arg)"
+    return {"pre": pre, "hi": tail("_hi", prec.literal(1.0), "v_hi"), "lo": tail("_lo", prec.literal(-1.0), "v_lo"),
+            "post": tail("", tanh, "out->v"), "core_post": tail("", tanh, f"res[{offsets[cert.v_output]}]")}
 
 
 def function_source(f: ca.Function, name: str, precision: str = "double") -> str:
@@ -143,8 +178,15 @@ def context(params: Params, precision: str) -> dict:
     """The plain data the templates render: the contract between Python and the C layout."""
     prec = PRECISIONS[precision]
     c = params.controller
-    f = controller_step(c.regressor, c.discretization)
-    temps, lines = core_statements(f, prec)
+    cert = step_certificate(c.regressor, c.discretization)
+    lines = core_statements(cert, prec)
+    fast = fast_path_statements(cert, prec)
+    names = describe(cert)
+    n_res = sum(m.size for m in STEP_OUTPUTS)
+    sum_terms = [f"res[{k}]" for k in range(1, n_res)] + ["v_hi", "v_lo"] + [
+        f"{_INPUT_PREFIX[x.split('[')[0]]}{x}" for x in names["explicit"]]
+    fast.update(explicit=names["explicit"], n_covered=len(names["covered"]), sum=_tree(sum_terms, "{0} + {1}", True),
+                gain_min=_tree([f"g->{m.name}" for m in GAINS], "pam_ftc_min({0}, {1})", False))
     gain_values = {**dataclasses.asdict(params.gains), "ts": params.simulation.ts}
     return {
         "precision": prec.name, "real": prec.ctype, "fsuffix": prec.fsuffix,
@@ -154,8 +196,8 @@ def context(params: Params, precision: str) -> dict:
         "gains": [{"m": m, "default": prec.literal(gain_values[m.name])} for m in GAINS],
         "state": [{"m": m, "init": [prec.literal(x) for x in getattr(params.initial, m.name)]} for m in STATE],
         "input": INPUT, "output": OUTPUT, "step_outputs": STEP_OUTPUTS,
-        "n_res": sum(m.size for m in STEP_OUTPUTS), "temps": temps, "core": lines,
-        "n_instructions": f.n_instructions(), "zero": prec.literal(0.0),
+        "n_res": n_res, "core": lines, "fast": fast,
+        "n_instructions": cert.function.n_instructions(), "zero": prec.literal(0.0),
         "portable_tanh": prec.tanh == "pam_ftc_tanhf" and any("pam_ftc_tanhf" in x for x in lines),
         "pm": {"small": prec.literal(pm.SMALL), "saturate": prec.literal(pm.SATURATE),
                "poly": [prec.literal(c) for c in pm.TANH_POLY], "inv_ln2": prec.literal(pm.INV_LN2),
@@ -163,6 +205,20 @@ def context(params: Params, precision: str) -> dict:
                "taylor": [prec.literal(c) for c in pm.EXP_TAYLOR], "pow2": [prec.literal(c) for c in pm.POW2],
                "half": prec.literal(0.5), "two": prec.literal(2.0), "max_ulp": f"{pm.TANH_MAX_ULP:g}"},
     }
+
+
+def _tree(terms: list[str], fmt: str, wrap: bool) -> str:
+    """terms combined pairwise as a balanced tree (a short dependency chain): ((a + b) + (c + d)) + e.
+
+    wrap: parenthesise inner combinations (for an infix operator; not for a function call).
+    """
+    level = list(terms)
+    while len(level) > 1:
+        pairs = [fmt.format(level[i], level[i + 1]) for i in range(0, len(level) - 1, 2)]
+        if wrap and len(level) > 2:
+            pairs = [f"({p})" for p in pairs]
+        level = pairs + level[len(level) - len(level) % 2:]
+    return level[0]
 
 
 def render_tree(params: Params) -> dict[str, str]:

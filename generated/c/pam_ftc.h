@@ -35,11 +35,12 @@
  *     PAM_FTC_ERR_RANGE  finite inputs whose result would not be finite in this precision
  *                        (e.g. ||x||^2 overflowing); the estimates are not advanced
  * The outcome is as if checked in this order; the implementation computes first and accepts on one
- * fast test (every gain > 0 and the sum of all gains, inputs, estimates and results finite), and
- * runs the ordered checks only when that test fails.
+ * fast test proven (at generation, codegen/certify.py) to imply all of these checks: every gain > 0
+ * and a sum of the results, of v's bounds at tanh = +-1 and of the inputs no result depends on
+ * finite. It runs the ordered checks only when that test fails.
  * So the estimates never become non-finite. Guards: tanh's argument s*G_hat^T w/eps_v may be
  * +-inf for huge s, where tanh is exactly +-1, so it needs none; every output and next estimate
- * is tested with isfinite() before it is committed.
+ * is shown finite before it is committed.
  *
  * Properties: C99, no heap, no stdio, no file-scope mutable state; reentrant (all state is in
  * the caller's pam_ftc_state). Only this file's double type is used.
