@@ -21,14 +21,14 @@ from derivation.scenario import ControlDirectionError
 
 from .continuous import run_continuous
 from .figures import section5_figures
-from .metrics import BAND, summarize
+from .metrics import BAND, single_settled_s, summarize
 from .sil import run_sil
 
 ROOT = Path(__file__).resolve().parent.parent
 # Float C vs double C in the loop: x1 within 1e-3 rad over the whole run; every signal within 1e-4
-# (rad, rad/s, V) once the 1 kHz loop's chattering transient is over (t >= SETTLED_S).
+# (rad, rad/s, V) once a difference of the run's tolerance from the 1 kHz loop's chaotic chattering
+# transient has contracted to the late one (metrics.single_settled_s: ln(10)/lambda_s after it).
 SINGLE_TOLERANCE = {"x1_run": 1e-3, "after": 1e-4}
-SETTLED_S = 0.5
 
 
 def _f(x: float, fmt: str = ".4g") -> str:
@@ -86,11 +86,12 @@ def run(params, horizon: float | None, substeps: int, band: float, out: Path, lo
     t0 = time.perf_counter()
     single = run_sil(params, "single", "linear", horizon=horizon, substeps=substeps)
     cont, samp = first
-    late = samp["t"] >= SETTLED_S
+    settled = single_settled_s(params, samp, SINGLE_TOLERANCE["x1_run"] / SINGLE_TOLERANCE["after"])
+    late = samp["t"] >= settled
     dev = {"x1_run": float(np.max(np.abs(single["x1"] - samp["x1"]))),
            "after": {k: float(np.max(np.abs(np.asarray(single[k])[late] - np.asarray(samp[k])[late])))
                      for k in ("x1", "x2", "v", "p_hat", "g_hat")},
-           "v_run": float(np.max(np.abs(single["v"] - samp["v"]))), "settled_s": SETTLED_S}
+           "v_run": float(np.max(np.abs(single["v"] - samp["v"]))), "settled_s": settled}
     dev["within_tolerance"] = (dev["x1_run"] <= SINGLE_TOLERANCE["x1_run"]
                                and all(d <= SINGLE_TOLERANCE["after"] for d in dev["after"].values()))
     log(f"[{len(variants) + 1}/{len(variants) + 1}] single-precision C in the loop: {time.perf_counter() - t0:.1f} s")

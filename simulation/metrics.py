@@ -69,6 +69,17 @@ def chattering(run: dict, jump: float = 1.0) -> dict:
             "until_s": float(t[alt[-1] + 2]) if len(alt) else None}
 
 
+def single_settled_s(params: Params, run: dict, ratio: float = 10.0) -> float:
+    """When a single-vs-double difference from the chattering transient has contracted by `ratio`.
+
+    Inside the transient the 1 kHz loop is chaotic and any rounding difference grows to the size of
+    the chattering; after it, e1 obeys s = lambda_s e1 + e2 ~ 0, so a difference decays like
+    e^(-lambda_s t). Settled: the transient's last alternation plus ln(ratio)/lambda_s [s].
+    """
+    end = chattering(run)["until_s"] or 0.0
+    return end + math.log(ratio) / params.gains.lambda_s
+
+
 def summarize(params: Params, run: dict, regressor: str, band: float = BAND) -> dict:
     """RMS and max |e1| over the steady window [T/2, T], max |v|, band entry time, lim sup |s| vs (23)."""
     e1, e2 = errors(params, run)

@@ -166,9 +166,15 @@ def closed_loop_rhs(prm, t, X, plant="linear", regressor=None):
 
 
 def simulate_sampled(prm, plant="linear", regressor=None, discretization=None, horizon=None,
-                     substeps=4):
+                     substeps=4, rounding_seed=None):
     """Sampled-data loop: step() at t_k = k*ts, v held over [t_k, t_k + ts], plant integrated
-    by `substeps` classical RK4 steps. Records the estimates used at each sample."""
+    by `substeps` classical RK4 steps. Records the estimates used at each sample.
+
+    rounding_seed: if given, every controller result (v, the next estimates) is moved by one ulp up
+    or down at random each sample: an implementation as correct as this one that rounds
+    differently, to measure how far such a difference alone carries the loop where it is chaotic."""
+    noise = None if rounding_seed is None else np.random.default_rng(rounding_seed)
+    one_ulp = lambda x: np.nextafter(x, np.where(noise.random(np.shape(x)) < 0.5, -np.inf, np.inf))
     regressor = regressor or prm["controller"]["regressor"]
     discretization = discretization or prm["controller"]["discretization"]
     horizon = prm["simulation"]["horizon"] if horizon is None else horizon
@@ -186,6 +192,8 @@ def simulate_sampled(prm, plant="linear", regressor=None, discretization=None, h
         tk = k * ts
         v, s, p_next, g_next = step(x1, x2, *reference(prm, tk), p_hat, g_hat, g,
                                     regressor, discretization)
+        if noise is not None:
+            v, p_next, g_next = float(one_ulp(v)), one_ulp(np.asarray(p_next)), one_ulp(np.asarray(g_next))
         out["t"][k], out["x1"][k], out["x2"][k], out["v"][k], out["s"][k] = tk, x1, x2, v, s
         out["p_hat"][k], out["g_hat"][k] = p_hat, g_hat
         for j in range(substeps):                                    # classical RK4, v held

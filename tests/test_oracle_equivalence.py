@@ -23,6 +23,7 @@ from codegen.loader import CController
 from derivation import symbols as S
 from derivation.control_law import TS, controller_step as sym_step
 from derivation.params import load_params
+from simulation.metrics import single_settled_s
 from simulation.sil import run_sil
 from test_codegen_equivalence import random_inputs
 
@@ -144,9 +145,11 @@ def test_sil_double_matches_oracle_without_chattering():
 
 def test_sil_double_matches_oracle_paper_scenario(paper_runs):
     """Section 5 as printed (x1(0) = 3 rad). The 1 kHz loop chatters for t in about [0.05, 0.25] s and is
-    chaotic there: the oracle run against itself with x1(0) moved by one ulp differs by ~6e-5 rad. So:
-    1e-9 before the chattering and after the loop has contracted again (t >= 8 s), the final state to
-    1e-12, and in between no more than twice the oracle's own one-ulp sensitivity."""
+    chaotic there: the oracle run against itself with x1(0) moved by one ulp, or with every result
+    rounded one ulp off at random (an equally correct implementation), differs by ~1e-4 rad. So: 1e-9
+    before the chattering and after the loop has contracted again (t >= 8 s), the final state to
+    1e-12, and in between no more than twice the largest of those own sensitivities (the generated C
+    and the oracle differ by rounding at every sample, not by one ulp once)."""
     _, sil, ref = paper_runs
     t = ref["t"]
     assert all(d <= 1e-9 for d in max_diff(sil, ref, t < 0.05).values())
@@ -154,12 +157,15 @@ def test_sil_double_matches_oracle_paper_scenario(paper_runs):
     assert np.max(np.abs(sil["x_final"] - ref["x_final"])) <= 1e-12
     prm = copy.deepcopy(PRM)
     prm["initial"]["x1"] = float(np.nextafter(3.0, 4.0))
-    ulp = oracle.simulate_sampled(prm, horizon=1.0)
-    n = len(ulp["t"])
-    own = max_diff(ulp, {k: np.asarray(ref[k])[:n] for k in KEYS})
-    gap = max_diff({k: np.asarray(sil[k])[:n] for k in KEYS}, {k: np.asarray(ref[k])[:n] for k in KEYS})
-    assert own["x1"] > 1e-6                         # the sensitivity is real, not an artefact
-    assert all(gap[k] <= 2 * own[k] for k in ("x1", "x2", "p_hat", "g_hat")), (gap, own)
+    runs = [oracle.simulate_sampled(prm, horizon=1.0)] + [oracle.simulate_sampled(PRM, horizon=1.0, rounding_seed=k)
+                                                          for k in (1, 2)]
+    n = len(runs[0]["t"])
+    head = {k: np.asarray(ref[k])[:n] for k in KEYS}
+    owns = [max_diff(r, head) for r in runs]
+    own = {k: max(o[k] for o in owns) for k in KEYS}
+    gap = max_diff({k: np.asarray(sil[k])[:n] for k in KEYS}, head)
+    assert min(o["x1"] for o in owns) > 1e-6        # the sensitivity is real, not an artefact
+    assert all(gap[k] <= 2 * own[k] for k in ("x1", "x2", "p_hat", "g_hat")), (gap, owns)
 
 
 @pytest.mark.parametrize("plant,regressor,discretization", [("nonlinear", "reference", "exact"),
@@ -178,10 +184,13 @@ def test_sil_variants_match_oracle(plant, regressor, discretization):
 
 def test_sil_single_within_tolerance(paper_runs):
     """Float C in the loop vs double C: the states within 1e-3 over the run, everything within 1e-4
-    once the sampled loop's chattering transient (t < 0.25 s at 1 kHz, see the notes) is over."""
+    once a 1e-3 difference from the chaotic chattering transient (t < 0.25 s at 1 kHz) has had the
+    time to contract tenfold at the sliding-surface rate lambda_s (metrics.single_settled_s)."""
     params, sil, _ = paper_runs
     single = run_sil(params, "single")
     assert np.max(np.abs(single["x1"] - sil["x1"])) <= 1e-3
-    late = sil["t"] >= 0.5
+    settled = single_settled_s(params, sil, 10.0)
+    assert 0.25 < settled < 2.0
+    late = sil["t"] >= settled
     for key in ("x1", "x2", "v", "p_hat", "g_hat"):
         assert np.max(np.abs(np.asarray(single[key])[late] - np.asarray(sil[key])[late])) <= 1e-4, key
