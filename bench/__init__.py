@@ -741,22 +741,36 @@ def bench_m4(out: Path, reps: int = 20) -> dict:
         fw_tools.require(cross=True, qemu=True, native=True)
     except fw_tools.MissingTool as exc:   # says what to install
         return {"present": False, "note": f"Cortex-M4 tools missing ({exc})"}
-    shim = out / "baseline_src" / "pam_ftc.c"
-    shim.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copy(GEN_SINGLE / "pam_ftc.h", shim.parent / "pam_ftc.h")
-    shim.write_text("/* the baseline as pam_ftc_step, beside the generated init/defaults (bench only) */\n"
-                    "#define pam_ftc_step pam_ftc_step_generated\n"
-                    f"#include \"{GEN_SINGLE / 'pam_ftc.c'}\"\n#undef pam_ftc_step\n"
-                    "#define BL_SINGLE 1\n#define bl_step pam_ftc_step\n"
-                    f"#include \"{ROOT / 'bench' / 'baseline' / 'baseline.c'}\"\n")
-    res = {"present": True, "reps": reps}
-    for name, src in (("generated_single", GEN_SINGLE / "pam_ftc.c"), ("baseline_single", shim)):
+    def shim(name: str, entry: str, source: Path, defines: str = "") -> Path:
+        """pam_ftc.c whose pam_ftc_step is `entry` of `source`, beside the generated init/defaults."""
+        path = out / f"{name}_src" / "pam_ftc.c"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(GEN_SINGLE / "pam_ftc.h", path.parent / "pam_ftc.h")
+        path.write_text(f"/* {entry} as pam_ftc_step, beside the generated init/defaults (bench only) */\n"
+                        "#define pam_ftc_step pam_ftc_step_generated\n"
+                        f"#include \"{GEN_SINGLE / 'pam_ftc.c'}\"\n#undef pam_ftc_step\n"
+                        f"{defines}#define {entry} pam_ftc_step\n#include \"{source}\"\n")
+        return path
+    baseline, baseline_c = "#define BL_SINGLE 1\n", ROOT / "bench" / "baseline" / "baseline.c"
+    variants = (("generated_single", GEN_SINGLE / "pam_ftc.c"),
+                ("baseline_single", shim("baseline_single", "bl_step", baseline_c, baseline)),
+                ("generated_single_core", shim("generated_single_core", "bench_gen_core_step", BENCH / "gen_core.c",
+                                               "#define BENCH_GEN_CORE_INCLUDED_ALREADY 1\n")),
+                ("baseline_single_noval", shim("baseline_single_noval", "bl_step_noval", baseline_c, baseline)))
+    res = {"present": True, "reps": reps,
+           "variants": {"generated_single": "generated/c_f32 pam_ftc_step (full contract)",
+                        "baseline_single": "bench/baseline bl_step (full contract)",
+                        "generated_single_core": "generated numeric core alone, no checks (bench/gen_core.c)",
+                        "baseline_single_noval": "bench/baseline bl_step_noval, no checks"}}
+    for name, src in variants:
         rep = pil(out / name, source=src, reps=reps, trace_steps=0)
         ins = rep.get("instructions", {})
         res[name] = {k: ins.get(k) for k in ("median", "max", "min", "mean")}
         res[name]["bit_identical_with_x86"] = rep.get("bit_identical")
     g, b = res["generated_single"]["median"], res["baseline_single"]["median"]
     res["ratio_median"] = g / b if g and b else None
+    gc, bc = res["generated_single_core"]["median"], res["baseline_single_noval"]["median"]
+    res["ratio_median_core"] = gc / bc if gc and bc else None
     return res
 
 
@@ -767,7 +781,12 @@ def m4_targets(m4: dict) -> list[dict]:
     return [{"target": "gen_single M4 instructions <= 1.10 x baseline_single (Cortex-M4, QEMU icount)",
              "value": g / b, "goal": 1.10, "met": g / b <= 1.10, "detail": f"median {g:.1f} vs {b:.1f}"},
             {"target": "gen_single <= 150 instructions per step on the M4, tanh included", "value": g,
-             "goal": 150.0, "met": g <= 150, "detail": f"median {g:.1f}, max {m4['generated_single']['max']:.1f}"}]
+             "goal": 150.0, "met": g <= 150, "detail": f"median {g:.1f}, max {m4['generated_single']['max']:.1f}"}
+            ] + ([{"target": "gen_single_core (no checks) <= 150 instructions per step on the M4, tanh included",
+                   "value": m4["generated_single_core"]["median"], "goal": 150.0,
+                   "met": m4["generated_single_core"]["median"] <= 150,
+                   "detail": f"median {m4['generated_single_core']['median']:.1f} vs baseline_single_noval "
+                             f"{m4['baseline_single_noval']['median']:.1f}"}] if "generated_single_core" in m4 else [])
 
 
 # --------------------------------------------------------------------------------------------

@@ -109,11 +109,13 @@ def main(argv: list[str] | None = None) -> int:
         lines.append("")
     m4 = result["m4"]
     if m4.get("present") and "generated_single" in m4:        # measured in this run
-        gm, bm = m4["generated_single"], m4["baseline_single"]
-        lines.append(f"Cortex-M4 (QEMU icount, {m4['reps']} repetitions per step): generated single median "
-                     f"{gm['median']:.1f} [{gm['min']:.1f}..{gm['max']:.1f}], baseline single median "
-                     f"{bm['median']:.1f} [{bm['min']:.1f}..{bm['max']:.1f}] instructions per step, "
-                     f"ratio {m4['ratio_median']:.2f}")
+        lines.append(f"Cortex-M4 (QEMU icount, {m4['reps']} repetitions per step), instructions per step, median [min..max]:")
+        for a, b, ratio in (("generated_single", "baseline_single", "ratio_median"),
+                            ("generated_single_core", "baseline_single_noval", "ratio_median_core")):
+            if a in m4:
+                ga, gb = m4[a], m4[b]
+                lines.append(f"  {a:22s} {ga['median']:6.1f} [{ga['min']:.1f}..{ga['max']:.1f}]   {b:22s} "
+                             f"{gb['median']:6.1f} [{gb['min']:.1f}..{gb['max']:.1f}]   ratio {m4[ratio]:.2f}")
     elif m4.get("present"):                                    # read from build/firmware/report.json
         sm = m4.get("summary")
         x86 = (result.get("step") or {}).get("variants", {}).get("gen_single")

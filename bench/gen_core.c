@@ -5,7 +5,9 @@
  * static pam_ftc_core() behind the pam_ftc.h API without any validation or isfinite check: the
  * generated arithmetic on the same footing as CasADi's and SymPy's emitted code and bl_step_noval.
  */
+#ifndef BENCH_GEN_CORE_INCLUDED_ALREADY  /* bench_m4 includes pam_ftc.c itself, under another step name */
 #include "pam_ftc.c"
+#endif
 
 int bench_gen_core_step(pam_ftc_state *st, const pam_ftc_gains *g, const pam_ftc_input *in, pam_ftc_output *out)
 {
