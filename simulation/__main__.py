@@ -57,7 +57,7 @@ def markdown(summary: dict) -> str:
     s = summary["single_vs_double"]
     after = ", ".join(f"{k} {v:.2g}" for k, v in s["after"].items())
     lines += ["", f"Single-precision C vs double C in the loop ({summary['figures_variant']}): max |dx1| over the "
-              f"run {s['x1_run']:.3g} rad (tolerance {SINGLE_TOLERANCE['x1_run']:g}); for t >= {s['settled_s']:g} s "
+              f"run {s['x1_run']:.3g} rad (tolerance {SINGLE_TOLERANCE['x1_run']:g}); for t >= {s['settled_s']:.3g} s "
               f"max |d| {after} (tolerance {SINGLE_TOLERANCE['after']:g}): "
               + ("within" if s["within_tolerance"] else "OUTSIDE") + f". During the chattering transient single "
               f"and double v differ by up to {s['v_run']:.3g} V at single samples."]
