@@ -121,9 +121,7 @@ def certify(f: ca.Function) -> Certificate:
             else:
                 prop[r[0]] = frozenset()
         if dep[r[0]]:
-            if op == "INPUT":
-                pass
-            elif op not in MONOTONE_TAIL or sum(dep[i] for i in args) != 1:
+            if op != "INPUT" and (op not in MONOTONE_TAIL or sum(dep[i] for i in args) != 1):
                 raise CertificationError(f"instruction {k} (OP_{op}) after tanh is not a monotone step "
                                          "(+, -, * with one operand depending on tanh, or negation)")
             post.append(k)

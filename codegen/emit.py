@@ -183,8 +183,8 @@ def context(params: Params, precision: str) -> dict:
     fast = fast_path_statements(cert, prec)
     names = describe(cert)
     n_res = sum(m.size for m in STEP_OUTPUTS)
-    sum_terms = [f"res[{k}]" for k in range(1, n_res)] + ["v_hi", "v_lo"] + [
-        f"{_INPUT_PREFIX[x.split('[')[0]]}{x}" for x in names["explicit"]]
+    lvalues = _lvalues(STEP_INPUTS, _INPUT_PREFIX)
+    sum_terms = [f"res[{k}]" for k in range(1, n_res)] + ["v_hi", "v_lo"] + [lvalues[i][nz] for i, nz in cert.explicit]
     fast.update(explicit=names["explicit"], n_covered=len(names["covered"]), sum=_tree(sum_terms, "{0} + {1}", True),
                 gain_min=_tree([f"g->{m.name}" for m in GAINS], "pam_ftc_min({0}, {1})", False))
     gain_values = {**dataclasses.asdict(params.gains), "ts": params.simulation.ts}
