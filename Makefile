@@ -5,9 +5,12 @@ PYTHON3 ?= python3
 VENV    := .venv
 PY      := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
+# The params file of every target. params/paper.toml (the paper's Section 5) is the committed reference and
+# writes generated/ (and build/); any other file writes under build/<its stem>/ and never touches generated/.
 PARAMS  ?= params/paper.toml
+REFERENCE := params/paper.toml
 
-.PHONY: all verify regenerate simulate campaign bench check-generated firmware pil fuzz cppcheck test clean distclean help
+.PHONY: all verify regenerate simulate campaign bench check-generated firmware pil fuzz cppcheck test system-deps clean distclean help
 
 all: verify regenerate simulate  ## the main job: verify the paper, regenerate the C, simulate Section 5
 
@@ -21,40 +24,43 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test]'
 	@touch $@
 
-verify: $(STAMP)  ## derive and check every claim of the paper; write generated/derivation/
+verify: $(STAMP)  ## derive and check every claim of the paper; write generated/derivation/ (PARAMS=F: build/<stem>/derivation/)
 	$(PY) -m derivation --params $(PARAMS)
 
-regenerate: $(STAMP)  ## generate the controller's C into generated/c and generated/c_f32
+regenerate: $(STAMP)  ## generate the controller's C into generated/c and generated/c_f32 (PARAMS=F: build/<stem>/c*)
 	$(PY) -m codegen --params $(PARAMS)
 
-simulate: $(STAMP)  ## Section 5 reproduced: build/figures/, build/summary.json and summary.md
+simulate: $(STAMP)  ## the params file's scenario in closed loop: build/figures/, build/summary.json and summary.md
 	$(PY) -m simulation --params $(PARAMS)
 
 campaign: $(STAMP)  ## fault campaigns on Dask: [campaign] scenarios, both regressors -> build/campaign/
 	$(PY) -m simulation.campaign --params $(PARAMS)
 
 bench: $(STAMP)  ## benchmarks: step instructions (callgrind) and ns/call vs baselines, closed loop, tool times
-	$(PY) -m bench --out build/bench.json
+	$(PY) -m bench --params $(PARAMS)
 
 # Cortex-M4F cross build and processor-in-the-loop on QEMU (Debian: gcc-arm-none-eabi
 # libnewlib-arm-none-eabi qemu-system-arm); the commands say how to install what is missing.
 firmware: $(STAMP)  ## cross-build generated/c_f32 for the Cortex-M4F; size/stack report in build/firmware/
-	$(PY) -m firmware build
+	$(PY) -m firmware build --params $(PARAMS)
 
 pil: $(STAMP)  ## processor-in-the-loop on an emulated Cortex-M4: bit-exactness and instructions per step
-	$(PY) -m firmware pil
+	$(PY) -m firmware pil --params $(PARAMS)
 
 fuzz: $(STAMP)  ## libFuzzer over pam_ftc_step, both builds, >= 10^6 executions each (clang, libclang-rt-14-dev)
-	$(PY) fuzz/run.py
+	$(PY) fuzz/run.py --params $(PARAMS)
 
 cppcheck: $(STAMP)  ## cppcheck --enable=all with the MISRA addon over generated/ (0 errors)
-	$(PY) tools/cppcheck_report.py
+	$(PY) tools/cppcheck_report.py --params $(PARAMS)
 
 check-generated: $(STAMP)  ## fail (with the diff) if generated/ differs from what the generators write
-	$(PY) -m derivation --quiet --check --params $(PARAMS)
-	$(PY) -m codegen --check --params $(PARAMS)
+	$(PY) -m derivation --quiet --check --params $(REFERENCE)
+	$(PY) -m codegen --check --params $(REFERENCE)
 
-test: $(STAMP) check-generated  ## run the test suite (includes check-generated)
+system-deps:  ## install the Debian tools make test needs, when missing (apt-get, as root)
+	@bash tools/system-deps.sh
+
+test: system-deps $(STAMP) check-generated  ## install what is missing, then run the test suite (includes check-generated)
 	$(PY) -m pytest -q
 
 clean:  ## remove build outputs and caches (keeps .venv)

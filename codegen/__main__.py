@@ -6,12 +6,14 @@ import sys
 import time
 from pathlib import Path
 
-from derivation.params import DEFAULT_PARAMS, ParamsError, load_params
+from derivation.cli import GENERATED, check_out, default_out, guarded, load_checked
+from derivation.params import DEFAULT_PARAMS
 from derivation.report import diff_against_disk
 
 from .emit import render_tree, write_tree
 
-DEFAULT_OUT = Path(__file__).resolve().parent.parent / "generated"
+DEFAULT_OUT = GENERATED
+TOOL = "python -m codegen"
 
 
 def diff_tree(files: dict[str, str], out: Path) -> list[str]:
@@ -28,26 +30,32 @@ def diff_tree(files: dict[str, str], out: Path) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    return guarded(TOOL, _main, argv)
+
+
+def _main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m codegen",
+        prog=TOOL,
         description="Generate the controller's firmware C (c/ double, c_f32/ single precision) from a params "
                     "file: CasADi's numeric core inside a Jinja2-rendered API. Writes atomically: on any error "
-                    "the output tree is left as it was. Exit 0 ok; 1 --check found a difference; 2 bad params.")
+                    "the output tree is left as it was. Exit 0 ok; 1 --check found a difference, or generation "
+                    "failed; 2 the params file or an option is invalid, or the design does not apply "
+                    "(eta <= 0); 130 interrupted.")
     ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: %(default)s)")
-    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output tree (default: %(default)s)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="output tree, c/ and c_f32/ are written in it (default: generated/ for "
+                         "params/paper.toml, build/<params stem>/ for any other file)")
     ap.add_argument("--check", action="store_true",
                     help="write nothing; compare what would be written with --out and print the diff")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    try:
-        params = load_params(args.params)
-    except ParamsError as exc:
-        print(f"error: {exc}; nothing written", file=sys.stderr)
-        return 2
+    params = load_checked(args.params)
+    args.out = check_out(args.out if args.out is not None else default_out(params, DEFAULT_OUT))
     try:
         files = render_tree(params)
     except Exception as exc:  # a generator bug or an untranslatable expression: say what, write nothing
-        print(f"error: generation failed ({type(exc).__name__}: {exc}); {args.out} left as it was", file=sys.stderr)
+        print(f"{TOOL}: error: generation failed ({type(exc).__name__}: {str(exc)[:200]}); {args.out} left as it "
+              "was", file=sys.stderr)
         return 1
     if args.check:
         diff = diff_tree(files, args.out)

@@ -239,6 +239,23 @@ def tree_digest(files: dict[str, str]) -> str:
     return h.hexdigest()
 
 
+def tree_for(params: Params) -> Path:
+    """The folder holding c/ and c_f32/ generated from exactly this params file.
+
+    The committed reference (params/paper.toml) uses generated/ when it is current; any other
+    file (or a stale generated/) is rendered into build/<stem>/, written only if it differs."""
+    from derivation.cli import BUILD, GENERATED, is_reference, stem
+    files = render_tree(params)
+    current = lambda root: all((root / rel).is_file() and (root / rel).read_text(encoding="utf-8") == text  # noqa: E731
+                               for rel, text in files.items())
+    if is_reference(params) and current(GENERATED):
+        return GENERATED
+    out = BUILD / stem(params)
+    if not current(out):
+        write_tree(files, out)
+    return out
+
+
 def write_tree(files: dict[str, str], out: Path) -> None:
     """Render into a temporary directory beside ``out``, then swap each build folder in.
 

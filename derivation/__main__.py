@@ -8,31 +8,37 @@ from collections import Counter
 from pathlib import Path
 
 from .checks import Context, run_all
-from .params import DEFAULT_PARAMS, ParamsError, load_params
+from .cli import GENERATED, check_out, default_out, guarded, load_checked
+from .params import DEFAULT_PARAMS
 from .report import diff_against_disk, report_json, report_md, write_atomic
-from .scenario import ControlDirectionError, scenario_values
+from .scenario import scenario_values
 
-DEFAULT_OUT = Path(__file__).resolve().parent.parent / "generated" / "derivation"
+DEFAULT_OUT = GENERATED / "derivation"
+TOOL = "python -m derivation"
 
 
 def main(argv: list[str] | None = None) -> int:
+    return guarded(TOOL, _main, argv)
+
+
+def _main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m derivation",
+        prog=TOOL,
         description="Derive the paper's model and proof with SymPy, check every printed claim, and write "
                     "report.md and report.json. Exit 0: every check ran (errata included); 1: a check "
-                    "could not be evaluated; 2: the params file is invalid or the design does not apply.")
+                    "could not be evaluated; 2: the params file or an option is invalid, or the design "
+                    "does not apply (eta <= 0); 130: interrupted. On a non-zero exit nothing is written.")
     ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: %(default)s)")
-    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory (default: %(default)s)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="output directory (default: generated/derivation for params/paper.toml, "
+                         "build/<params stem>/derivation for any other file)")
     ap.add_argument("--check", action="store_true",
                     help="write nothing; exit 1 with a diff if --out's report differs from a fresh run")
     ap.add_argument("-q", "--quiet", action="store_true", help="print only the summary line")
     args = ap.parse_args(argv)
-    try:
-        params = load_params(args.params)
-        ctx = Context(params, scenario_values(params))
-    except (ParamsError, ControlDirectionError) as exc:
-        print(f"error: {exc}; nothing written", file=sys.stderr)
-        return 2
+    params = load_checked(args.params)
+    args.out = check_out(args.out if args.out is not None else default_out(params, DEFAULT_OUT, "derivation"))
+    ctx = Context(params, scenario_values(params))
     outcome = run_all(ctx)
     if not args.quiet:
         print(f"{'equation':<11} {'status':<10} claim")
@@ -59,7 +65,8 @@ def _check(files: dict[Path, str]) -> int:
     diff = diff_against_disk(files)
     sys.stdout.writelines(diff)
     if diff:
-        print("error: the derivation report differs from a fresh run; update it with `make verify`", file=sys.stderr)
+        print("error: the derivation report differs from a fresh run; update it with `make verify`"
+              " (or `make verify PARAMS=<file>`)", file=sys.stderr)
         return 1
     print("derivation report is current")
     return 0

@@ -15,10 +15,10 @@ import sympy as sp
 from . import symbols as S
 from .lyapunov import eq31_mu, lemma1_kappa, KAPPA_PRINTED
 from .model import eq5_linearize, eq5_printed
-from .params import Params
+from .params import Params, ParamsError
 
 
-class ControlDirectionError(ValueError):
+class ControlDirectionError(ParamsError):
     """eta = rho_min*omega2 <= 0: the design of Section 3 (V1 = s^2/(2 eta)) does not apply."""
 
 
@@ -117,8 +117,9 @@ def scenario_values(params: Params) -> ScenarioValues:
     eta = f.rho_min * omega2
     if not eta > 0:
         raise ControlDirectionError(
-            f"eta = rho_min*omega2 = {f.rho_min}*{omega2:.6g} = {eta:.6g} is not > 0: the control "
-            "direction is wrong or zero, and the design of Section 3 does not apply to these parameters")
+            "derived eta = rho_min*omega2", eta,
+            f"is not > 0 (rho_min = {f.rho_min:.6g}, omega2 = {omega2:.6g}): the control direction is wrong "
+            "or zero, and the design of Section 3 does not apply to these parameters", params.path)
     kappa = float(lemma1_kappa())
     beta = (max(f.rho_inf, f.rho_inf + f.rho_amp) - f.rho_min) / f.rho_min
     bounds = {}

@@ -178,9 +178,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="libFuzzer -max_total_time cap per build, seconds (default 900)")
     ap.add_argument("--builds", nargs="+", default=["c", "c_f32"], metavar="FOLDER",
                     help="folders under --generated to fuzz (default: c c_f32)")
-    ap.add_argument("--generated", type=Path, default=ROOT / "generated",
-                    help="root of the generated C folders (default generated/)")
-    ap.add_argument("--build-dir", type=Path, default=ROOT / "build" / "fuzz",
+    ap.add_argument("--params", type=Path, default=None,
+                    help="fuzz the C generated from this params file (generated/ for params/paper.toml, "
+                         "build/<stem>/ for another; its outputs then go to build/<stem>/fuzz)")
+    ap.add_argument("--generated", type=Path, default=None,
+                    help="root of the generated C folders (default generated/, or --params's)")
+    ap.add_argument("--build-dir", type=Path, default=None,
                     help="binaries, scratch corpora, logs, artifacts (default build/fuzz)")
     ap.add_argument("--corpus", type=Path, default=ROOT / "fuzz" / "corpus",
                     help="committed seed corpus root with double/ and single/ (default fuzz/corpus; read only)")
@@ -195,8 +198,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--libfuzzer-arg", action="append", default=[], metavar="ARG",
                     help="extra libFuzzer flag, e.g. --libfuzzer-arg=-use_value_profile=1 (repeatable)")
     args = ap.parse_args(argv)
-    if args.runs < 1:
-        ap.error("--runs must be >= 1")
+    if args.runs < 1 or args.max_total_time < 1 or args.timeout < 1:
+        ap.error("--runs, --max-total-time and --timeout must be >= 1")
+    if args.params is not None:
+        sys.path.insert(0, str(ROOT))
+        from codegen.emit import tree_for
+        from derivation.cli import check_out, default_out, load_checked
+        params = load_checked(args.params)
+        args.generated = args.generated or tree_for(params)
+        args.build_dir = check_out(args.build_dir or default_out(params, ROOT / "build" / "fuzz", "fuzz"),
+                                   "--build-dir")
+    args.generated = args.generated or ROOT / "generated"
+    args.build_dir = args.build_dir or ROOT / "build" / "fuzz"
     if shutil.which(args.cc) is None:
         print(f"error: {args.cc} not found (clang with libclang-rt-dev provides libFuzzer)", file=sys.stderr)
         return 2
@@ -231,4 +244,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.path.insert(0, str(ROOT))
+    from derivation.cli import guarded
+    sys.exit(guarded("fuzz/run.py", main))

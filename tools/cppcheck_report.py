@@ -184,8 +184,11 @@ def report(findings: list[Finding], out=sys.stdout) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--generated", type=Path, default=ROOT / "generated",
-                    help="root holding the build folders (default generated/)")
+    ap.add_argument("--params", type=Path, default=None,
+                    help="check the C generated from this params file (generated/ for params/paper.toml, "
+                         "build/<stem>/ for another)")
+    ap.add_argument("--generated", type=Path, default=None,
+                    help="root holding the build folders (default generated/, or --params's)")
     ap.add_argument("--builds", nargs="+", metavar="FOLDER",
                     help="folders under --generated (default: every one with a pam_ftc.c)")
     ap.add_argument("--cppcheck", default=os.environ.get("CPPCHECK", "cppcheck"))
@@ -194,6 +197,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-suppress", action="store_true", help="do not pass --suppress=missingIncludeSystem")
     ap.add_argument("--json", type=Path, help="also write the findings to this JSON file")
     args = ap.parse_args(argv)
+    if args.params is not None and args.generated is None:
+        sys.path.insert(0, str(ROOT))
+        from codegen.emit import tree_for
+        from derivation.cli import load_checked
+        args.generated = tree_for(load_checked(args.params))
+    args.generated = args.generated or ROOT / "generated"
+    if args.json is not None:
+        sys.path.insert(0, str(ROOT))
+        from derivation.cli import check_out
+        check_out(args.json.parent, "--json's folder")
+        if args.json.is_dir():
+            ap.error(f"--json {args.json} is a folder")
 
     if shutil.which(args.cppcheck) is None:
         print(f"error: {args.cppcheck} not found (apt-get install cppcheck)", file=sys.stderr)
@@ -226,4 +241,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.path.insert(0, str(ROOT))
+    from derivation.cli import guarded
+    sys.exit(guarded("tools/cppcheck_report.py", main))
