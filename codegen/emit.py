@@ -174,6 +174,19 @@ def _env() -> jinja2.Environment:
                               autoescape=False)
 
 
+def output_names(params: Params) -> dict[str, str]:
+    """Where this file's outputs live and how to remake them, as the banners say (repo-relative)."""
+    from derivation.cli import ROOT, is_reference, stem
+    if is_reference(params):
+        return {"regenerate": "make regenerate", "report": "generated/derivation/report.md",
+                "c_double": "generated/c", "c_single": "generated/c_f32"}
+    path = Path(params.path).resolve()
+    shown = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else path.name
+    base = f"build/{stem(params)}"
+    return {"regenerate": f"make regenerate PARAMS={shown}", "report": f"{base}/derivation/report.md",
+            "c_double": f"{base}/c", "c_single": f"{base}/c_f32"}
+
+
 def context(params: Params, precision: str) -> dict:
     """The plain data the templates render: the contract between Python and the C layout."""
     prec = PRECISIONS[precision]
@@ -191,7 +204,7 @@ def context(params: Params, precision: str) -> dict:
     return {
         "precision": prec.name, "real": prec.ctype, "fsuffix": prec.fsuffix,
         "generator_version": GENERATOR_VERSION, "casadi_version": ca.__version__,
-        "params_name": Path(params.path).name, "params_sha256": params.sha256,
+        "params_name": Path(params.path).name, "params_sha256": params.sha256, "outputs": output_names(params),
         "regressor": c.regressor, "discretization": c.discretization,
         "gains": [{"m": m, "default": prec.literal(gain_values[m.name])} for m in GAINS],
         "state": [{"m": m, "init": [prec.literal(x) for x in getattr(params.initial, m.name)]} for m in STATE],

@@ -20,7 +20,7 @@ STATUSES = ("verified", "erratum", "assumption")
 @dataclass(frozen=True)
 class Check:
     """One printed claim and what the math says of it. LaTeX in paper/derived/corrected."""
-    equation: str          # the paper's number: "5", "27", "Lemma 1", "Section 5", ...
+    equation: str          # the paper's number: "5", "27", "Lemma 1", "Section 5", or "Scenario"
     claim: str             # what the paper claims, in a sentence
     status: str            # "verified" | "erratum" | "assumption"
     detail: str            # one line: why, with numbers where they matter
@@ -50,6 +50,12 @@ def check(fn: CheckFn) -> CheckFn:
     """Register a check function (in definition order, which is the paper's order)."""
     REGISTRY.append(fn)
     return fn
+
+
+def scenario_eq(params: Params) -> str:
+    """The equation label of the checks about the file's own scenario: "Section 5" for the
+    paper's file (scenario.paper_section5), "Scenario" for any other."""
+    return "Section 5" if params.scenario.paper_section5 else "Scenario"
 
 
 def tex(expr) -> str:

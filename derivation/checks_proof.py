@@ -44,7 +44,7 @@ def eq13_V1_dot_split(ctx: Context):
 
 @check
 def eq14_15_bound(ctx: Context):
-    """Eq (14): lambda0..2 that the Section 5 faults and disturbance need; (15) follows from it."""
+    """Eq (14): lambda0..2 that the scenario's faults and disturbance need; (15) follows from it."""
     prm, val = ctx.params, ctx.values
     rng = _rng()
     x = np.concatenate([rng.uniform(-20, 20, (SAMPLES, 2)),
@@ -65,7 +65,7 @@ def eq14_15_bound(ctx: Context):
     G = val.bounds["reference"].G
     yield Check("14", "|phi/rho_min + d_s/eta| <= lambda0 + lambda1 ||x|| + lambda2 ||x||^2 for some constants",
                 "verified" if ok else "erratum",
-                f"Section 5: |phi| <= {max(abs(prm.fault.phi_min), abs(prm.fault.phi_max)):.6g}, |d_s| <= "
+                f"{prm.scenario.name}: |phi| <= {max(abs(prm.fault.phi_min), abs(prm.fault.phi_max)):.6g}, |d_s| <= "
                 f"{abs(prm.disturbance.a_sin):.6g} ||x|| + {abs(prm.disturbance.a_sgn):.6g}, so lambda0 = "
                 f"{G[0]:.6g}, lambda1 = {G[1]:.6g}, lambda2 = 0 (the paper asks lambda2 > 0; 0 is the tightest "
                 f"and the proof needs only >= 0); paper's regressor: lambda0 = "
@@ -93,7 +93,7 @@ def eq16_17_split(ctx: Context):
     yield Check("16", "((rho - rho_min)/rho_min) s v_a <= beta |s| |v_a|, beta = sup (rho - rho_min)/rho_min",
                 "verified" if ok else "erratum",
                 f"0 <= (rho(t) - rho_min)/rho_min <= beta = {ctx.values.beta:.6g} on t in [0, 200] s "
-                "(Section 5's rho), so the term is at most beta |s||v_a|",
+                f"(the rho of {ctx.params.scenario.name}), so the term is at most beta |s||v_a|",
                 r"\beta := \sup\frac{\rho - \rho_{\min}}{\rho_{\min}}", rf"\beta = {ctx.values.beta:.6g}",
                 corrected="" if ok else "beta bound fails")
     n, va = sp.symbols("n a", nonnegative=True)
@@ -119,10 +119,11 @@ def eq20_robust_term(ctx: Context):
     with_tan = float(_lemma_quantity(np.array([x]), np.tan)[0])
     kap = float(lemma1_kappa())
     law = control_law("paper")
+    where = "Section 5's " if ctx.params.scenario.paper_section5 else "the paper's "   # its simulation's claim
     yield Check("20", "v_r = -G_hat^T w tan(s G_hat^T w / eps_v)", "erratum",
                 f"with tan, Lemma 1's (|a| - a tan(a/eps))/eps is unbounded (at a/eps = {x}: {with_tan:.4g} > "
                 f"{kap:.4f}) and v_r has poles at s G_hat^T w/eps_v = pi/2 + k pi, contradicting (25) and "
-                "Section 5's 'smooth and continuous' input; the toolkit uses tanh in every variant",
+                f"{where}'smooth and continuous' input; the toolkit uses tanh in every variant",
                 r"v_r = -\hat{\mathcal{G}}^T w \tan\left(\frac{s\hat{\mathcal{G}}^T w}{\varepsilon_v}\right)",
                 r"v_r = -\hat{\mathcal{G}}^T w \tanh\left(\frac{s\hat{\mathcal{G}}^T w}{\varepsilon_v}\right)",
                 corrected=tex(sp.Eq(S.v_r, law.v_r.subs(law.g_w, sp.Symbol(r"\hat{\mathcal{G}}^T w")))))

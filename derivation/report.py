@@ -9,6 +9,7 @@ from collections import Counter
 from pathlib import Path
 
 from .checks import Check, Context
+from .params import Params
 from .scenario import ScenarioValues
 
 # Every entry of report.json's "values", with its meaning and unit (documented in report.md).
@@ -34,15 +35,30 @@ VALUE_DOCS = {
     "bounds": ("", "the last eight entries for both regressors, 'reference' and 'paper'", ""),
 }
 
-# Units of every parameter in the params file's unit set (lengths in cm, see params/paper.toml).
-UNITS = [
-    ("c0", "pressure per volt (unit not printed)"), ("c1, c2, c3", "force per pressure (unit not printed)"),
-    ("c4", "force (unit not printed)"), ("c_u", "V/V"), ("b_v", "kg cm^2/s (so that b_v/J is 1/s)"),
-    ("J", "kg cm^2 (printed 'Kg.cm')"), ("r, l0", "cm"), ("u0", "V"), ("eps0", "1"),
+# Units of the parameters that do not depend on the file's length unit.
+_UNITS_FIXED = [
+    ("c_u", "V/V"), ("u0", "V"), ("eps0", "1"),
     ("lambda_s", "1/s"), ("gamma0", "V s/rad"), ("gamma1, gamma2", "estimate units per (s x signal)"),
     ("h1, h2", "1 (leakage weights; h gamma is a rate in 1/s)"), ("eps_v", "V^2 (scale of s G_hat^T w)"),
     ("x1, x2", "rad, rad/s"), ("ts, horizon", "s"), ("phi", "V"), ("rho, rho_min", "1"),
 ]
+
+
+def units(params: Params) -> list[tuple[str, str]]:
+    """Units of every parameter in the params file's unit set (scenario.length_unit)."""
+    sc = params.scenario
+    if sc.length_unit == "m":
+        physical = [("c0", "Pa/V (pressure per volt)"), ("c1, c2, c3", "N/Pa = m^2 (force per pressure)"),
+                    ("c4", "N"), ("b_v", "N m s/rad = kg m^2/s (so that b_v/J is 1/s)"), ("J", "kg m^2"),
+                    ("r, l0", "m")]
+    else:
+        unset = "unit not printed" if sc.paper_section5 else "in the file's unit set, lengths in cm"
+        physical = [("c0", f"pressure per volt ({unset})"), ("c1, c2, c3", f"force per pressure ({unset})"),
+                    ("c4", f"force ({unset})"), ("b_v", "kg cm^2/s (so that b_v/J is 1/s)"),
+                    ("J", "kg cm^2" + (" (printed 'Kg.cm')" if sc.paper_section5 else "")), ("r, l0", "cm")]
+    order = ["c0", "c1, c2, c3", "c4", "c_u", "b_v", "J", "r, l0"]
+    rows = dict(physical + _UNITS_FIXED)
+    return [(k, rows[k]) for k in order] + [(k, u) for k, u in _UNITS_FIXED if k not in order]
 
 
 def _bound_dict(b) -> dict:
@@ -93,7 +109,8 @@ def report_md(ctx: Context, checks: list[Check]) -> str:
         "# Derivation report",
         "",
         f"Paper: Ma, Yan, Zhao, Ji, *Robust adaptive control approach for pneumatic artificial muscle "
-        f"system with actuator faults*. Params: `{name}` (SHA-256 `{ctx.params.sha256}`).",
+        f"system with actuator faults*. Scenario: {ctx.params.scenario.name}. Params: `{name}` "
+        f"(SHA-256 `{ctx.params.sha256}`).",
         "",
         f"**{len(checks)} checks: {counts['verified']} verified, {counts['erratum']} errata, "
         f"{counts['assumption']} assumptions.** Each printed claim is compared with what SymPy derives "
@@ -132,7 +149,9 @@ def report_md(ctx: Context, checks: list[Check]) -> str:
     for c in checks:
         if c.equation != current:
             current = c.equation
-            title = current if not current[0].isdigit() else f"Eq. ({current})"
+            title = f"Eq. ({current})" if current[0].isdigit() else current
+            if current == "Scenario":
+                title = f"Scenario: {ctx.params.scenario.name}"
             lines += [f"### {title}", ""]
         lines.append(f"- **{c.status}** — {c.claim}")
         if c.paper:
@@ -141,7 +160,7 @@ def report_md(ctx: Context, checks: list[Check]) -> str:
             lines.append(f"  - derived: {_math(c.derived)}")
         lines.append(f"  - {c.detail}")
     lines += ["", "## Units", "", "| parameter | unit |", "|---|---|"]
-    lines += [f"| {k} | {u} |" for k, u in UNITS]
+    lines += [f"| {k} | {_cell(u)} |" for k, u in units(ctx.params)]
     return "\n".join(lines) + "\n"
 
 

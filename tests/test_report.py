@@ -70,6 +70,7 @@ def test_failed_check_writes_nothing(tmp_path, monkeypatch):
     """A check that cannot be evaluated makes the run exit 1 and leaves the output untouched."""
     from derivation import __main__ as cli
     from derivation import checks
+    from derivation import checks_model, checks_proof, checks_section5  # noqa: F401  (registered before the patch)
 
     def broken(ctx):
         raise RuntimeError("cannot evaluate")
