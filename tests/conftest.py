@@ -12,6 +12,18 @@ ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "params" / "paper.toml"
 
 
+def pytest_sessionstart(session):
+    """No test hides a missing tool: stop before the first test, listing what to install.
+
+    `make test` installs these itself (tools/system-deps.sh); a bare `pytest` on a machine without
+    them stops here with the one apt-get line instead of failing test by test."""
+    res = subprocess.run(["bash", str(ROOT / "tools" / "system-deps.sh"), "--list"], capture_output=True, text=True)
+    missing = res.stdout.split()
+    if res.returncode != 0 or missing:
+        pytest.exit(f"the tests need these Debian packages: apt-get install {' '.join(missing)} "
+                    "(make test installs them itself, as root)", returncode=3)
+
+
 def mutate_params(section: str, key: str, literal: str | None, text: str | None = None) -> str:
     """The paper's params text with [section] key set to a TOML literal (None: the line removed)."""
     lines = (text if text is not None else PAPER.read_text()).splitlines()
