@@ -385,6 +385,10 @@ def _cross_checks(s: dict[str, Any], path: Path) -> None:
         if horizon / sim.ts > SAMPLES_MAX:
             raise ParamsError(f"{sec}.horizon", horizon, f"horizon/ts = {horizon / sim.ts:.3g} samples exceeds "
                                                          f"{SAMPLES_MAX:.0e}", path)
+    table = camp.scenarios * (math.ceil(camp.horizon / camp.phi_period) + 1)
+    if "piecewise" in camp.phi_profiles and table > 25_000_000:
+        raise ParamsError("campaign.phi_period", camp.phi_period, f"the 'piecewise' profile needs scenarios x "
+                                                                   f"(horizon/phi_period + 1) = {table:.3g} draws (> 2.5e7)", path)
     if camp.horizon / sim.ts * camp.substeps > 10 * SAMPLES_MAX:
         raise ParamsError("campaign.substeps", camp.substeps, "horizon/ts*substeps exceeds 1e8 plant steps", path)
 

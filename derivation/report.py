@@ -175,6 +175,12 @@ def diff_against_disk(files: dict[Path, str], label=lambda p: p.name) -> list[st
     return lines
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_atomic(files: dict[Path, str]) -> None:
     """Write each file through a temporary sibling and os.replace, after all contents are rendered."""
     staged = []
@@ -182,9 +188,12 @@ def write_atomic(files: dict[Path, str]) -> None:
         for path, text in files.items():
             path.parent.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+            staged.append((tmp, path))
+            os.fchmod(fd, 0o666 & ~_umask())   # mkstemp's 0600 would make outputs private
             with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
                 fh.write(text)
-            staged.append((tmp, path))
+                fh.flush()
+                os.fsync(fh.fileno())
         for tmp, path in staged:
             os.replace(tmp, path)
     finally:

@@ -1,11 +1,12 @@
-"""Fault campaigns: the paper's controller (generated C, compiled once) over thousands of scenarios.
+"""Fault campaigns: the paper's controller (generated C, compiled once) over many drawn scenarios.
 
 `python -m simulation.campaign` (= make campaign) draws N scenarios from the params file's
 [campaign] section (seeded: the same file gives the same scenarios), runs each closed loop —
-plant (7) integrated with RK4 between 1 kHz samples, the generated controller stepping all
-scenarios of a batch in one C call — on a Dask cluster (a LocalCluster in this process by
-default, or --scheduler tcp://HOST:PORT), and reports per scenario lim sup |s| against that
-scenario's Theorem 1 bound (23), RMS and max |e1| over [T/2, T], max |v| and divergence.
+plant (7) integrated with RK4 between controller samples (ts from the params file), the generated
+controller stepping all scenarios of a batch in one C call — on a Dask cluster (a LocalCluster in
+this process by default, or --scheduler tcp://HOST:PORT), and reports per scenario lim sup |s|
+against that scenario's Theorem 1 bound (23), RMS and max |e1| over [T/2, T], max |v| and
+divergence. A diverging scenario is a finding in the results, not a failure of the run.
 """
 from __future__ import annotations
 
@@ -14,10 +15,13 @@ import csv
 import ctypes
 import functools
 import hashlib
+import io
 import json
 import math
 import os
+import re
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -26,9 +30,10 @@ import numpy as np
 import sympy as sp
 from tqdm import tqdm
 
+from derivation import cli
 from derivation import symbols as S
 from derivation.model import eq7_state_space
-from derivation.params import DEFAULT_PARAMS, PHI_PROFILES, RHO_PROFILES, ParamsError, load_params
+from derivation.params import DEFAULT_PARAMS, PHI_PROFILES, RHO_PROFILES, SCENARIOS_MAX, ParamsError, load_params
 from derivation.report import write_atomic
 from derivation.scenario import eq14_lambdas_of, scenario_values, section5_disturbance, theorem1_s_bound
 
@@ -36,29 +41,58 @@ from .sil import controller_library, variant
 
 ROOT = Path(__file__).resolve().parent.parent
 KERNEL_C = Path(__file__).resolve().parent / "csrc" / "pam_ftc_batch.c"
-COLUMNS = ["id", "rho_profile", "phi_profile", "dist_scale", "x1_0", "x2_0", "omega", "limsup_s", "bound_s",
-           "outside_bound", "rms_e1", "max_e1", "max_v", "diverged"]
+COLUMNS = ["id", "rho_profile", "phi_profile", "dist_scale", "x1_0", "x2_0", "omega", "amplitude", "limsup_s",
+           "bound_s", "outside_bound", "rms_e1", "max_e1", "max_v", "diverged"]
+TABLE_MAX = 25_000_000   # values of the 'piecewise' phi table (N x columns), 200 MB of doubles
+WORKERS_MAX = 64
+TOOL = "python -m simulation.campaign"
+
+
+def phi_columns(c) -> int:
+    """Columns of the 'piecewise' phi table: one draw per phi_period over [0, horizon], plus one."""
+    return int(math.ceil(c.horizon / c.phi_period)) + 1
+
+
+def check_size(params, n: int) -> None:
+    """Refuse a campaign whose 'piecewise' phi table would not fit in memory (before anything runs)."""
+    c = params.campaign
+    if "piecewise" in c.phi_profiles and n * phi_columns(c) > TABLE_MAX:
+        raise ParamsError("campaign.phi_period", c.phi_period,
+                          f"the 'piecewise' phi profile needs {n} x {phi_columns(c)} draws (> {TABLE_MAX:.1e}); "
+                          "raise phi_period, shorten campaign.horizon or run fewer --scenarios", params.path)
 
 
 def draw(params, n: int | None = None) -> dict[str, np.ndarray]:
-    """N scenarios from [campaign] (uniform on each range, profiles uniform over the lists); seeded."""
+    """N scenarios from [campaign] (uniform on each range, profiles uniform over the lists); seeded.
+
+    One numpy default_rng(seed) stream, drawn in this fixed order (each a vector of N):
+    rho_kind, phi_kind, rho_rate, rho_step_time, rho_period, phi_const, phi_table (N x columns,
+    row-major; skipped over by advancing the stream when 'piecewise' is not listed), phi_freq,
+    phi_phase, dist_scale, x1_0, x2_0, omega, amplitude. New draws go last, so a file whose
+    earlier ranges are unchanged keeps its earlier scenarios.
+    """
     c = params.campaign
-    n = n or c.scenarios
+    n = c.scenarios if n is None else n
     rng = np.random.default_rng(c.seed)
     u = lambda lo_hi, size=n: rng.uniform(lo_hi[0], lo_hi[1], size)  # noqa: E731
     rho_kind = np.array([RHO_PROFILES.index(k) for k in c.rho_profiles])[rng.integers(0, len(c.rho_profiles), n)]
     phi_kind = np.array([PHI_PROFILES.index(k) for k in c.phi_profiles])[rng.integers(0, len(c.phi_profiles), n)]
-    return {
-        "id": np.arange(n), "rho_kind": rho_kind, "phi_kind": phi_kind,
-        "rho_rate": rng.uniform(0.1, 2.0, n),                 # exponential: 1/s
-        "rho_t": rng.uniform(0.0, c.horizon, n),              # step: time of the fault, s
-        "rho_period": rng.uniform(0.5, 5.0, n),               # intermittent: s
-        "phi_const": rng.uniform(-c.phi_max, c.phi_max, n),
-        "phi_table": rng.uniform(-c.phi_max, c.phi_max, (n, int(math.ceil(c.horizon)) + 1)),   # piecewise, per s
-        "phi_freq": rng.uniform(0.02, 0.2, n), "phi_phase": rng.uniform(0, 2 * math.pi, n),     # slow
-        "dist_scale": u(c.disturbance_scale), "x1_0": u(c.x1_0), "x2_0": u(c.x2_0),
-        "omega": u(c.omega_over_pi) * math.pi,
-    }
+    sc = {"id": np.arange(n), "rho_kind": rho_kind, "phi_kind": phi_kind,
+          "rho_rate": u(c.rho_rate),             # exponential: 1/s
+          "rho_t": u(c.rho_step_time),           # step: time of the drop to rho_min, s
+          "rho_period": u(c.rho_period),         # intermittent: s in each state
+          "phi_const": rng.uniform(-c.phi_max, c.phi_max, n)}
+    cols = phi_columns(c)
+    if "piecewise" in c.phi_profiles:            # piecewise: column floor(t/phi_period) holds over that period
+        check_size(params, n)
+        sc["phi_table"] = rng.uniform(-c.phi_max, c.phi_max, (n, cols))
+    else:   # not used: skip its draws (only doubles follow, which do not see the advance's reset of 32-bit state)
+        rng.bit_generator.advance(n * cols)
+        sc["phi_table"] = np.zeros((n, 0))
+    sc.update(phi_freq=u(c.phi_freq), phi_phase=rng.uniform(0, 2 * math.pi, n),     # slow
+              dist_scale=u(c.disturbance_scale), x1_0=u(c.x1_0), x2_0=u(c.x2_0),
+              omega=u(c.omega_over_pi) * math.pi, amplitude=u(c.amplitude))
+    return sc
 
 
 def rho_of(sc: dict, t: np.ndarray, rho_min: float, horizon: float) -> np.ndarray:
@@ -79,7 +113,7 @@ def rho_of(sc: dict, t: np.ndarray, rho_min: float, horizon: float) -> np.ndarra
     return out
 
 
-def phi_of(sc: dict, t: np.ndarray, phi_max: float) -> np.ndarray:
+def phi_of(sc: dict, t: np.ndarray, phi_max: float, phi_period: float) -> np.ndarray:
     """Each scenario's additive fault at the times t (shape (T, 1)), |phi| <= phi_max: (T, n)."""
     out = np.empty((t.shape[0], len(sc["phi_kind"])))
     for kind, name in enumerate(PHI_PROFILES):
@@ -89,7 +123,7 @@ def phi_of(sc: dict, t: np.ndarray, phi_max: float) -> np.ndarray:
         if name == "constant":
             out[:, i] = sc["phi_const"][i]
         elif name == "piecewise":
-            cols = np.minimum(t[:, 0].astype(int), sc["phi_table"].shape[1] - 1)
+            cols = np.clip(np.floor(t[:, 0] / phi_period).astype(np.int64), 0, sc["phi_table"].shape[1] - 1)
             out[:, i] = sc["phi_table"][i][:, cols].T
         else:  # slow
             out[:, i] = phi_max * np.sin(2 * math.pi * sc["phi_freq"][i] * t + sc["phi_phase"][i])
@@ -155,7 +189,7 @@ def run_batch(params_path: str, sc: dict, regressor: str, record: bool = False) 
     params, vals, ctl, block_fn = _setup(params_path, regressor)
     c, ts, g = params.campaign, params.simulation.ts, params.gains
     n, steps, h = len(sc["id"]), round(c.horizon / ts), ts / c.substeps
-    k_window = int(math.ceil(steps / 2))
+    k_window = min(int(math.ceil(steps / 2)), steps - 1)     # [T/2, T]: at least the last sample
     gains = ctl.gains_default()
     state = np.zeros((n, 7))
     state[:, :3], state[:, 3:] = params.initial.p_hat, params.initial.g_hat
@@ -164,30 +198,32 @@ def run_batch(params_path: str, sc: dict, regressor: str, record: bool = False) 
     acc = np.zeros((n, 4))
     a_sin, a_sgn = params.disturbance.a_sin * sc["dist_scale"], params.disturbance.a_sgn * sc["dist_scale"]
     dist = np.ascontiguousarray(np.stack([a_sin, a_sgn], axis=1))
-    w = sc["omega"]
+    w, amp = sc["omega"], sc["amplitude"]
     block = 1 if record else BLOCK
     traj = {"t": [], "x1": [], "yd": []} if record else None
     for k0 in range(0, steps, block):
         kk = np.arange(k0, min(k0 + block, steps))
         t = (kk * ts)[:, None]
-        ref = np.ascontiguousarray(np.stack([np.cos(w * t), -w * np.sin(w * t), -w * w * np.cos(w * t)], axis=1))
+        ref = np.ascontiguousarray(np.stack([amp * np.cos(w * t), -amp * w * np.sin(w * t),
+                                             -amp * w * w * np.cos(w * t)], axis=1))     # y_d = A cos(omega t)
         stage = ((kk * ts)[:, None] + np.arange(c.substeps)[None, :] * h)[..., None] + np.array([0.0, h / 2, h])
         times = stage.reshape(-1, 1)
         rho = np.ascontiguousarray(rho_of(sc, times, c.rho_min, c.horizon))
-        phi = np.ascontiguousarray(phi_of(sc, times, c.phi_max))
+        phi = np.ascontiguousarray(phi_of(sc, times, c.phi_max, c.phi_period))
         if record:
-            traj["t"].append(k0 * ts), traj["x1"].append(x[:, 0].copy()), traj["yd"].append(ref[0, 0].copy())
+            traj["t"].append(k0 * ts), traj["yd"].append(ref[0, 0].copy())
+            traj["x1"].append(np.where(alive.astype(bool), x[:, 0], np.nan))     # a diverged loop ends its line
         block_fn(n, len(kk), c.substeps, ts, k0, k_window, ctypes.byref(gains), _ptr(state), _ptr(x),
                  _ptr(alive, ctypes.c_int), _ptr(acc), _ptr(ref), _ptr(rho), _ptr(phi), _ptr(dist))
     eta = c.rho_min * vals.omega2
-    lam = eq14_lambdas_of(c.phi_max, c.rho_min, a_sin, a_sgn, eta, 1.0, w, regressor)
+    lam = eq14_lambdas_of(c.phi_max, c.rho_min, a_sin, a_sgn, eta, amp, w, regressor)
     bound = theorem1_s_bound(eta, vals.omega1, g, lam, (1.0 - c.rho_min) / c.rho_min, regressor)
     ok = alive.astype(bool)
     res = {"id": sc["id"], "rho_profile": np.array(RHO_PROFILES)[sc["rho_kind"]],
            "phi_profile": np.array(PHI_PROFILES)[sc["phi_kind"]], "dist_scale": sc["dist_scale"],
-           "x1_0": sc["x1_0"], "x2_0": sc["x2_0"], "omega": w, "limsup_s": acc[:, 2], "bound_s": bound,
-           "outside_bound": ok & (acc[:, 2] > bound), "rms_e1": np.sqrt(acc[:, 0] / (steps - k_window)),
-           "max_e1": acc[:, 1], "max_v": acc[:, 3], "diverged": ~ok}
+           "x1_0": sc["x1_0"], "x2_0": sc["x2_0"], "omega": w, "amplitude": amp, "limsup_s": acc[:, 2],
+           "bound_s": bound, "outside_bound": ok & (acc[:, 2] > bound),
+           "rms_e1": np.sqrt(acc[:, 0] / (steps - k_window)), "max_e1": acc[:, 1], "max_v": acc[:, 3], "diverged": ~ok}
     if record:
         res["trajectory"] = {k: np.array(v) for k, v in traj.items()}
     return res
@@ -198,6 +234,7 @@ def run_campaign(params_path: Path, regressor: str, n: int | None = None, worker
     """Draw, batch, run on Dask, gather; returns the column arrays sorted by scenario id."""
     from dask.distributed import Client, LocalCluster, as_completed
     params = load_params(params_path)
+    check_size(params, params.campaign.scenarios if n is None else n)
     sc = draw(params, n)
     n = len(sc["id"])
     campaign_library(params, regressor)          # compile once, here, before the workers start
@@ -206,28 +243,30 @@ def run_campaign(params_path: Path, regressor: str, n: int | None = None, worker
     chunks = [_slice(sc, slice(i, i + batch)) for i in range(0, n, batch)]
     cluster = None if scheduler else LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                                   dashboard_address=None, host="127.0.0.1")
-    with Client(scheduler or cluster) as client:
-        futures = [client.submit(run_batch, str(params_path), ch, regressor, pure=False) for ch in chunks]
-        parts = []
-        with tqdm(total=len(futures), desc=f"campaign ({regressor} regressor)", unit="batch",
-                  disable=not progress) as bar:
-            for fut in as_completed(futures):
-                parts.append(fut.result())
-                bar.update()
-    if cluster is not None:
-        cluster.close()
+    try:
+        with Client(scheduler or cluster) as client:
+            futures = [client.submit(run_batch, str(params_path), ch, regressor, pure=False) for ch in chunks]
+            parts = []
+            with tqdm(total=len(futures), desc=f"campaign ({regressor} regressor)", unit="batch",
+                      disable=not progress) as bar:
+                for fut in as_completed(futures):
+                    parts.append(fut.result())
+                    bar.update()
+    finally:
+        if cluster is not None:
+            cluster.close()
     merged = {k: np.concatenate([p[k] for p in parts]) for k in COLUMNS}
     order = np.argsort(merged["id"], kind="stable")
     return {k: v[order] for k, v in merged.items()}
 
 
-def write_csv(path: Path, cols: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as fh:
-        wr = csv.writer(fh)
-        wr.writerow(COLUMNS)
-        for i in range(len(cols["id"])):
-            wr.writerow([_cell(cols[k][i]) for k in COLUMNS])
+def csv_text(cols: dict) -> str:
+    fh = io.StringIO(newline="")
+    wr = csv.writer(fh)
+    wr.writerow(COLUMNS)
+    for i in range(len(cols["id"])):
+        wr.writerow([_cell(cols[k][i]) for k in COLUMNS])
+    return fh.getvalue()
 
 
 def _cell(x):
@@ -238,93 +277,180 @@ def _cell(x):
     return x.item() if hasattr(x, "item") else x
 
 
+def _stat(fn, x: np.ndarray):
+    """fn(x) as a float, or None when x is empty or the value is not finite (never NaN in JSON)."""
+    if not len(x):
+        return None
+    v = float(fn(x))
+    return v if math.isfinite(v) else None
+
+
 def summarize(cols: dict, seconds: float) -> dict:
-    alive = ~cols["diverged"]
-    return {"scenarios": int(len(cols["id"])), "seconds": seconds, "scenarios_per_s": len(cols["id"]) / seconds,
+    """Counts and statistics over the live scenarios; None where no live scenario gives a value."""
+    n, alive = int(len(cols["id"])), ~cols["diverged"].astype(bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = cols["limsup_s"][alive] / cols["bound_s"][alive]
+    return {"scenarios": n, "seconds": seconds, "scenarios_per_s": n / seconds if seconds > 0 else None,
             "diverged": int(cols["diverged"].sum()), "outside_bound": int(cols["outside_bound"].sum()),
-            "worst_ratio_limsup_to_bound": float(np.max(cols["limsup_s"][alive] / cols["bound_s"][alive]))
-            if alive.any() else None,
-            "rms_e1_median": float(np.median(cols["rms_e1"][alive])) if alive.any() else None,
-            "max_e1_p99": float(np.percentile(cols["max_e1"][alive], 99)) if alive.any() else None,
-            "max_v_max": float(np.max(cols["max_v"][alive])) if alive.any() else None}
+            "worst_ratio_limsup_to_bound": _stat(np.max, ratio),
+            "rms_e1_median": _stat(np.median, cols["rms_e1"][alive]),
+            "max_e1_p99": _stat(lambda x: np.percentile(x, 99), cols["max_e1"][alive]),
+            "max_v_max": _stat(np.max, cols["max_v"][alive])}
 
 
-def plots(out: Path, results: dict, params_path: Path, worst_k: int = 5) -> list[Path]:
+def _fmt(x, spec: str) -> str:
+    return "n/a" if x is None else format(x, spec)
+
+
+def summary_md(summary: dict, name: str) -> str:
+    lines = [f"Fault campaign of {name}: lim sup |s| against each scenario's Theorem 1 bound (23).", "",
+             "| regressor | scenarios | s/run | scenarios/s | diverged | outside (23) | worst lim sup s/bound "
+             "| median RMS e1 [rad] | p99 max e1 [rad] | max v [V] |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for reg, s in summary.items():
+        lines.append(f"| {reg} | {s['scenarios']} | {_fmt(s['seconds'], '.1f')} | {_fmt(s['scenarios_per_s'], '.0f')} "
+                     f"| {s['diverged']} | {s['outside_bound']} | {_fmt(s['worst_ratio_limsup_to_bound'], '.3g')} "
+                     f"| {_fmt(s['rms_e1_median'], '.3g')} | {_fmt(s['max_e1_p99'], '.3g')} "
+                     f"| {_fmt(s['max_v_max'], '.3g')} |")
+    return "\n".join(lines) + "\n"
+
+
+def trajectories(params_path: Path, results: dict, worst_k: int = 5) -> dict:
+    """The worst_k live scenarios by max |e1| of each regressor (the first ones if all diverge), recorded:
+    {regressor: (title, ids, trajectory)}."""
+    params, out = load_params(params_path), {}
+    for reg, cols in results.items():
+        live = np.nonzero(~cols["diverged"])[0]
+        if len(live):
+            worst = live[np.argsort(cols["max_e1"][live], kind="stable")[-worst_k:]]
+            title = f"{len(worst)} worst scenarios by max |e1| ({reg} regressor)"
+        else:
+            worst = np.arange(min(worst_k, len(cols["id"])))
+            title = f"{len(worst)} of {len(cols['id'])} scenarios, all diverged ({reg} regressor)"
+        sc = _slice(draw(params, len(cols["id"])), worst)
+        out[reg] = (title, cols["id"][worst], run_batch(str(params_path), sc, reg, record=True)["trajectory"])
+    return out
+
+
+def _png(fig) -> bytes:
+    import matplotlib.pyplot as plt
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", bbox_inches="tight", metadata={"Software": None})
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def plots(results: dict, traj: dict, name: str) -> dict[str, bytes]:
+    """The figures as PNG bytes by file name (rendered in memory; write_all puts them in place)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    paths = []
+    figs = {}
     fig, ax = plt.subplots(figsize=(7, 3.6))
     for reg, cols in results.items():
         ok = ~cols["diverged"]
-        ax.hist(cols["max_e1"][ok], bins=60, alpha=0.6, label=f"{reg} regressor")
-    ax.set(xlabel="max |e1| over [T/2, T] [rad]", ylabel="scenarios", title="Final tracking error across the campaign")
+        ax.hist(cols["max_e1"][ok], bins=60, alpha=0.6, label=f"{reg} regressor ({int(ok.sum())} not diverged)")
+    ax.set(xlabel="max |e1| over [T/2, T] [rad]", ylabel="scenarios", title=f"Final tracking error, campaign of {name}")
     ax.legend(fontsize=8)
-    p = out / "hist_final_error.png"
-    fig.savefig(p, bbox_inches="tight", metadata={"Software": None})
-    plt.close(fig)
-    paths.append(p)
-    fig, axes = plt.subplots(len(results), 1, figsize=(7, 3.2 * len(results)), squeeze=False)
-    for ax, (reg, cols) in zip(axes[:, 0], results.items()):
-        worst = np.argsort(cols["max_e1"])[-worst_k:]
-        params = load_params(params_path)
-        sc = _slice(draw(params, len(cols["id"])), worst)
-        tr = run_batch(str(params_path), sc, reg, record=True)["trajectory"]
-        for i in range(len(worst)):
-            ax.plot(tr["t"], tr["x1"][:, i] - tr["yd"][:, i], lw=0.8, label=f"scenario {int(cols['id'][worst[i]])}")
-        ax.set(xlabel="time t [s]", ylabel="e1 [rad]", title=f"{worst_k} worst scenarios by max |e1| ({reg} regressor)")
+    figs["hist_final_error.png"] = _png(fig)
+    fig, axes = plt.subplots(len(traj), 1, figsize=(7, 3.2 * len(traj)), squeeze=False)
+    for ax, (title, ids, tr) in zip(axes[:, 0], traj.values()):
+        for i, sid in enumerate(ids):
+            ax.plot(tr["t"], tr["x1"][:, i] - tr["yd"][:, i], lw=0.8, label=f"scenario {int(sid)}")
+        ax.set(xlabel="time t [s]", ylabel="e1 [rad]", title=title)
         ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
-    p = out / "worst_trajectories.png"
-    fig.savefig(p, bbox_inches="tight", metadata={"Software": None})
-    plt.close(fig)
-    paths.append(p)
-    return paths
+    figs["worst_trajectories.png"] = _png(fig)
+    return figs
+
+
+def write_all(out: Path, texts: dict[str, str], figures: dict[str, bytes]) -> None:
+    """Every output in one step, after everything is computed: the figures staged as temporary
+    siblings, the texts through write_atomic, then the figures renamed into place."""
+    out.mkdir(parents=True, exist_ok=True)
+    staged = []
+    try:
+        for name, data in figures.items():
+            fd, tmp = tempfile.mkstemp(dir=out, prefix=f".{name}.")
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+            staged.append((tmp, out / name))
+        write_atomic({out / name: text for name, text in texts.items()})
+        for tmp, path in staged:
+            os.replace(tmp, path)
+    finally:
+        for tmp, _ in staged:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):   # one line and exit 2 (through cli.guarded), not usage + message
+        raise cli.UsageError(message)
+
+
+SCHEDULER = re.compile(r"(?:tcp://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9.-]*[A-Za-z0-9])?):([0-9]{1,5})")
+
+
+def check_options(args) -> None:
+    """Refuse out-of-range numbers and a malformed scheduler address (syntax only)."""
+    for opt, v, lo, hi in (("--scenarios", args.scenarios, 1, SCENARIOS_MAX),
+                           ("--workers", args.workers, 1, WORKERS_MAX), ("--batch", args.batch, 1, None)):
+        if v is not None and (v < lo or hi is not None and v > hi):
+            raise cli.UsageError(f"{opt} = {v}: must be >= {lo}" + (f" and <= {hi}" if hi is not None else ""))
+    if args.scheduler is not None:
+        m = SCHEDULER.fullmatch(args.scheduler)
+        if not m or not 1 <= int(m.group(2)) <= 65535:
+            raise cli.UsageError(f"--scheduler = {args.scheduler[:80]!r}: not an address tcp://HOST:PORT or HOST:PORT")
+
+
+EPILOG = ("exit status: 0 done (diverging scenarios and scenarios outside the bound are findings in the results); "
+          "1 failure; 2 bad params file or option (nothing written); 130 interrupted.")
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m simulation.campaign", description=__doc__.split("\n\n")[0])
+    ap = _Parser(prog=TOOL, description=__doc__.split("\n\n")[0], epilog=EPILOG)
     ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: %(default)s)")
     ap.add_argument("--scenarios", type=int, default=None, help="number of scenarios (default: [campaign] scenarios)")
     ap.add_argument("--regressor", choices=["paper", "reference", "both"], default="both")
     ap.add_argument("--workers", type=int, default=None, help="LocalCluster workers (default: CPU count)")
     ap.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, tcp://HOST:PORT")
     ap.add_argument("--batch", type=int, default=None, help="scenarios per task (default: N/(2 workers))")
-    ap.add_argument("--out", type=Path, default=ROOT / "build" / "campaign", help="output folder (default: %(default)s)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="output folder (default: build/campaign for params/paper.toml, "
+                         "build/<stem>/campaign for any other file)")
     ap.add_argument("--no-plots", action="store_true", help="skip the figures")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
-    if args.scenarios is not None and args.scenarios < 1 or args.workers is not None and args.workers < 1:
-        ap.error("--scenarios and --workers must be >= 1")
-    try:
-        load_params(args.params)
-    except ParamsError as exc:
-        print(f"error: {exc}; nothing written", file=sys.stderr)
-        return 2
+    check_options(args)
+    params = cli.load_checked(args.params)
+    out = cli.check_out(args.out if args.out is not None else cli.default_out(params, ROOT / "build" / "campaign",
+                                                                              "campaign"))
+    n = params.campaign.scenarios if args.scenarios is None else args.scenarios
+    check_size(params, n)
     regs = ["reference", "paper"] if args.regressor == "both" else [args.regressor]
     results, summary = {}, {}
     for reg in regs:
         t0 = time.perf_counter()
-        results[reg] = run_campaign(args.params, reg, args.scenarios, args.workers, args.scheduler, args.batch,
-                                    not args.quiet)
+        results[reg] = run_campaign(args.params, reg, n, args.workers, args.scheduler, args.batch, not args.quiet)
         summary[reg] = summarize(results[reg], time.perf_counter() - t0)
-        write_csv(args.out / f"results_{reg}.csv", results[reg])
-    lines = ["| regressor | scenarios | s/run | scenarios/s | diverged | outside (23) | worst lim sup s/bound "
-             "| median RMS e1 [rad] | p99 max e1 [rad] | max v [V] |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for reg, s in summary.items():
-        lines.append(f"| {reg} | {s['scenarios']} | {s['seconds']:.1f} | {s['scenarios_per_s']:.0f} | {s['diverged']} | "
-                     f"{s['outside_bound']} | {s['worst_ratio_limsup_to_bound']:.3g} | {s['rms_e1_median']:.3g} | "
-                     f"{s['max_e1_p99']:.3g} | {s['max_v_max']:.3g} |")
-    md = "\n".join(lines) + "\n"
-    figs = [] if args.no_plots else plots(args.out, results, args.params)
-    write_atomic({args.out / "summary.json": json.dumps({"regressors": summary, "figures": [p.name for p in figs]},
-                                                       indent=2) + "\n", args.out / "summary.md": md})
+    traj = None if args.no_plots else trajectories(args.params, results)
+    md = summary_md(summary, params.scenario.name)
+    figs = {} if traj is None else plots(results, traj, params.scenario.name)
+    texts = {f"results_{reg}.csv": csv_text(cols) for reg, cols in results.items()}
+    texts["summary.json"] = json.dumps({"params": Path(params.path).name, "scenario": params.scenario.name,
+                                        "regressors": summary, "figures": list(figs)}, indent=2, allow_nan=False) + "\n"
+    texts["summary.md"] = md
+    write_all(out, texts, figs)
     print(md)
-    print(f"wrote {args.out}/results_*.csv, summary.json, summary.md" + (" and figures" if figs else ""))
+    print(f"wrote {out}/results_*.csv, summary.json, summary.md" + (" and figures" if figs else ""))
     return 0
+
+
+def run(argv: list[str] | None = None) -> int:
+    return cli.guarded(TOOL, main, argv)
 
 
 if __name__ == "__main__":
     # run from the importable module, so that Dask pickles simulation.campaign.run_batch, not __main__'s
-    from simulation.campaign import main as _main
-    sys.exit(_main())
+    from simulation.campaign import run as _run
+    sys.exit(_run())

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import json
+import math
 
 import numpy as np
 import pytest
@@ -10,7 +12,8 @@ import pytest
 from conftest import PAPER, mutate_params, run_module
 from derivation.params import PHI_PROFILES, RHO_PROFILES, load_params
 from derivation.scenario import phi_value
-from simulation.campaign import COLUMNS, draw, phi_of, rho_of, run_batch, run_campaign
+from simulation import campaign
+from simulation.campaign import COLUMNS, draw, phi_of, rho_of, run_batch, run_campaign, summarize as campaign_summary
 from simulation.metrics import summarize
 from simulation.sil import run_sil
 
@@ -43,7 +46,7 @@ def test_draw_reproducible_and_faults_in_range():
     assert set(a["rho_kind"]) == set(range(len(RHO_PROFILES))) and set(a["phi_kind"]) == set(range(len(PHI_PROFILES)))
     c = params.campaign
     t = np.linspace(0, c.horizon, 401)[:, None]
-    rho, phi = rho_of(a, t, c.rho_min, c.horizon), phi_of(a, t, c.phi_max)
+    rho, phi = rho_of(a, t, c.rho_min, c.horizon), phi_of(a, t, c.phi_max, c.phi_period)
     assert rho.min() >= c.rho_min and rho.max() <= 1.0 and np.abs(phi).max() <= c.phi_max
     other = dataclasses.replace(params, campaign=dataclasses.replace(c, seed=c.seed + 1))
     assert not np.array_equal(draw(other, 200)["x1_0"], a["x1_0"])
@@ -56,7 +59,7 @@ def test_kernel_matches_sil_on_the_paper_scenario(paper_params):
     sc.update(rho_kind=np.array([0]), phi_kind=np.array([0]), rho_rate=np.array([params.fault.rho_rate]),
               phi_const=np.array([phi_value(params)]), dist_scale=np.array([1.0]),
               x1_0=np.array([params.initial.x1]), x2_0=np.array([params.initial.x2]),
-              omega=np.array([params.reference.omega]))
+              omega=np.array([params.reference.omega]), amplitude=np.array([params.reference.amplitude]))
     paper_like = mutate_params("campaign", "rho_min", "0.6")     # rho = 0.6 + 0.4 exp(-0.5 t), as Section 5
     path = PAPER.parent.parent / "build" / "test_campaign_paper.toml"
     path.parent.mkdir(exist_ok=True)
@@ -87,3 +90,133 @@ def test_bad_campaign_params(tmp_path):
     bad.write_text(mutate_params("campaign", "rho_profiles", '["exponential", "sudden"]'))
     res = run_module("simulation.campaign", "--params", str(bad), "--out", str(tmp_path / "o"))
     assert res.returncode == 2 and "campaign.rho_profiles" in res.stderr and not (tmp_path / "o").exists()
+
+
+def short_file(tmp_path, name="short", horizon="1.0", **changes) -> str:
+    """A copy of the paper's file with a short campaign horizon and [campaign] keys changed (TOML literals)."""
+    text = mutate_params("campaign", "horizon", horizon)
+    for key, literal in changes.items():
+        text = mutate_params("campaign", key, literal, text)
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def test_paper_file_draws_the_same_scenarios():
+    """Numbers recorded from draw(load_params(), 5) before the ranges moved into the file (amplitude drawn last)."""
+    sc = draw(load_params(PAPER), 5)
+    assert sc["rho_kind"].tolist() == [0, 1, 3, 2, 0] and sc["phi_kind"].tolist() == [1, 1, 2, 0, 2]
+    recorded = {"rho_rate": (0, 1.9284170917440528), "rho_t": (1, 0.6829780705726973),
+                "rho_period": (2, 2.7368711544157316), "phi_const": (3, -0.21757839536616574),
+                "phi_freq": (4, 0.1706962185477809), "phi_phase": (0, 1.4458509410228697),
+                "dist_scale": (1, 1.913502509318083), "x1_0": (4, -0.5446329759028958),
+                "x2_0": (2, -0.41795342582885997), "omega": (3, 0.8634311070121309)}
+    for key, (i, value) in recorded.items():
+        assert sc[key][i] == value, key
+    assert sc["phi_table"].shape == (5, 21)
+    assert sc["phi_table"][0, :2].tolist() == [0.2273642925306748, -0.4543029234125271]
+    assert sc["phi_table"][4, 20] == -0.3647464627713365
+    assert sc["amplitude"].tolist() == [1.0] * 5
+    res = run_batch(str(PAPER), {k: v[:2] for k, v in draw(load_params(PAPER), 6).items()}, "paper")
+    assert res["bound_s"].tolist() == pytest.approx([1.8198639363927183, 1.6999539883238943], rel=1e-12)
+    assert res["max_e1"].tolist() == pytest.approx([0.08517072125771497, 0.09877525074042348], rel=1e-9)
+
+
+def test_amplitude_follows_the_file(tmp_path):
+    runs = {}
+    for name, amp in (("a03", "[0.3, 0.3]"), ("a1", "[1.0, 1.0]")):
+        out = tmp_path / name
+        res = run_module("simulation.campaign", "--params", short_file(tmp_path, name, amplitude=amp), "--scenarios",
+                         "8", "--workers", "1", "--regressor", "paper", "--no-plots", "--quiet", "--out", str(out))
+        assert res.returncode == 0, res.stderr
+        runs[name] = list(csv.DictReader(open(out / "results_paper.csv")))
+        assert list(runs[name][0]) == COLUMNS and len(runs[name]) == 8
+    assert all(float(r["amplitude"]) == 0.3 for r in runs["a03"])
+    assert all(float(r["amplitude"]) == 1.0 for r in runs["a1"])
+    b03, b1 = (np.array([float(r["bound_s"]) for r in runs[k]]) for k in ("a03", "a1"))
+    assert np.all(b03 < b1)       # eq (14): lambda0 grows with A omega^2 for the printed regressor
+    path = short_file(tmp_path, "a03", amplitude="[0.3, 0.3]")
+    tr = run_batch(path, {k: v[:2] for k, v in draw(load_params(path), 8).items()}, "paper", record=True)["trajectory"]
+    assert tr["yd"][0].tolist() == [0.3, 0.3] and np.abs(tr["yd"]).max() <= 0.3
+
+
+def test_phi_period_sets_the_piecewise_hold(tmp_path):
+    params = load_params(short_file(tmp_path, phi_period="0.25", phi_profiles='["piecewise"]'))
+    sc = draw(params, 6)
+    assert sc["phi_table"].shape == (6, 5)                  # ceil(1.0/0.25) + 1 columns
+    t = np.array([0.0, 0.1, 0.26, 0.6, 0.99, 1.0])[:, None]
+    phi = phi_of(sc, t, params.campaign.phi_max, params.campaign.phi_period)
+    assert np.array_equal(phi, sc["phi_table"][:, [0, 0, 1, 2, 3, 4]].T)
+    held = phi_of(sc, t, params.campaign.phi_max, 1.0)       # the same table held 1 s: one value up to t = 1
+    assert np.array_equal(held[:5], np.repeat(sc["phi_table"][None, :, 0], 5, axis=0))
+    with_table = draw(load_params(short_file(tmp_path, "w", phi_profiles='["constant", "piecewise"]')), 6)
+    without = draw(load_params(short_file(tmp_path, "wo", phi_profiles='["constant", "slow"]')), 6)
+    assert without["phi_table"].shape == (6, 0)               # not drawn, but the stream is the same after it
+    assert np.array_equal(with_table["phi_kind"] == 0, without["phi_kind"] == 0)
+    assert all(np.array_equal(with_table[k], without[k])
+               for k in ("phi_const", "phi_freq", "x1_0", "omega", "amplitude"))
+    res = run_module("simulation.campaign", "--params", short_file(tmp_path, "tiny", phi_period="1e-9"),
+                     "--out", str(tmp_path / "o"))
+    assert res.returncode == 2 and "campaign.phi_period" in res.stderr and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("args", [["--batch", "0"], ["--batch", "-5"], ["--scenarios", "0"], ["--workers", "0"],
+                                  ["--scenarios", "1000001"], ["--scheduler", "not-an-address"], ["--scenarios", "x"],
+                                  ["--out-is-a-file"]])
+def test_bad_options_refused(tmp_path, args):
+    out = tmp_path / "out"
+    if args == ["--out-is-a-file"]:
+        out.write_text("keep\n")
+        args = []
+    res = run_module("simulation.campaign", *args, "--out", str(out), "--quiet")
+    assert res.returncode == 2, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and "nothing written" in res.stderr and not res.stdout
+    assert (out.read_text() == "keep\n") if out.is_file() else not out.exists()
+    assert list(tmp_path.iterdir()) == ([out] if out.exists() else [])
+
+
+def test_help_states_exit_statuses():
+    res = run_module("simulation.campaign", "--help")
+    assert res.returncode == 0
+    text = " ".join(res.stdout.split())
+    assert all(s in text for s in ("0 done", "1 failure", "2 bad params file or option", "130 interrupted"))
+
+
+def test_all_diverging_campaign_completes(tmp_path):
+    out = tmp_path / "out"
+    res = run_module("simulation.campaign", "--params", short_file(tmp_path, horizon="0.5", x1_0="[900.0, 990.0]"),
+                     "--scenarios", "8", "--workers", "2", "--quiet", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    for reg in ("reference", "paper"):
+        s = summary["regressors"][reg]
+        assert s["scenarios"] == s["diverged"] == 8 and s["outside_bound"] == 0
+        assert s["worst_ratio_limsup_to_bound"] is None and s["max_v_max"] is None
+    assert "NaN" not in (out / "summary.json").read_text() and "| n/a |" in (out / "summary.md").read_text()
+    assert (out / "worst_trajectories.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_summary_of_no_scenarios_is_json():
+    cols = {k: np.zeros(0) for k in COLUMNS}
+    cols["diverged"] = cols["outside_bound"] = np.zeros(0, dtype=bool)
+    s = campaign_summary(cols, 0.0)
+    assert s["scenarios"] == 0 and s["scenarios_per_s"] is None and s["rms_e1_median"] is None
+    json.dumps(s, allow_nan=False)
+    assert "n/a" in campaign.summary_md({"paper": s}, "empty")
+
+
+def test_failure_before_writing_writes_nothing(tmp_path, monkeypatch):
+    path = short_file(tmp_path, horizon="0.2")
+    first = run_batch(path, draw(load_params(path), 4), "reference")
+    calls = []
+
+    def fake(params_path, reg, *args):
+        calls.append(reg)
+        if len(calls) > 1:
+            raise RuntimeError("worker lost")
+        return {k: first[k] for k in COLUMNS}
+    monkeypatch.setattr(campaign, "run_campaign", fake)
+    out = tmp_path / "out"
+    assert campaign.run(["--params", path, "--scenarios", "4", "--out", str(out), "--quiet"]) == 1
+    assert calls == ["reference", "paper"] and not out.exists()
+    assert math.isfinite(first["bound_s"][0])

@@ -21,10 +21,12 @@ from derivation.params import MESSAGE_MAX
 
 
 def _script(path: Path):
-    spec = importlib.util.spec_from_file_location(path.stem + "_under_test", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod.main
+    name = path.stem + "_under_test"
+    if name not in sys.modules:   # registered before it runs: dataclasses look their module up there
+        spec = importlib.util.spec_from_file_location(name, path)
+        sys.modules[name] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(sys.modules[name])
+    return sys.modules[name].main
 
 
 def _mod(name: str):
@@ -91,6 +93,7 @@ BAD_FILES = [
     ("rho_period 0", "campaign", "rho_period", "[0.0, 1.0]", "with lo > 0"),
     ("phi_period 0", "campaign", "phi_period", "0.0", "campaign.phi_period = 0.0: must be > 0"),
     ("x1_0 short", "campaign", "x1_0", "[0.0]", "must be a list of 2 numbers"),
+    ("phi table", "campaign", "phi_period", "1e-5", "campaign.phi_period = 1e-05: the 'piecewise' profile needs"),
     ("length unit", "scenario", "length_unit", '"furlong"', "must be one of 'cm', 'm'"),
     ("paper flag", "scenario", "paper_section5", '"yes"', "must be true or false"),
     ("empty name", "scenario", "name", '""', "must be a printable name"),
