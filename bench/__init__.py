@@ -1,19 +1,24 @@
 """Benchmarks of the generated controller (`python -m bench`, see bench/__main__.py).
 
-Three sections, measured in one run and written to one JSON file:
+Four sections, measured in one run and written to one JSON file:
 
 step         the controller step in C: callgrind instructions per call (deterministic, the
              comparison that matters) and median ns per call (noisy on a shared machine: median of
              repeats, min/max reported) for the generated builds, hand-written baselines
              (bench/baseline/baseline.c), CasADi's own emitted C and SymPy's ccode+cse, all compiled
              with the same flags and driven by the same C harness (bench/harness.c) through the same
-             1024 records of the paper's closed loop. Every variant's outputs are checked against
+             1024 records of the params file's closed loop. Every variant's outputs are checked against
              the independent oracle (tests/oracle.py) before anything is timed, and the validating
              variants' error codes against the generated code's on a set of invalid inputs.
-closed_loop  Section 5's 20 s at 1 kHz: the SIL loop (generated C in a Python loop), CasADi's RK4
+closed_loop  the params file's horizon at its rate 1/ts: the SIL loop (generated C in a Python loop), CasADi's RK4
              loop, SciPy solve_ivp of the oracle's continuous closed loop, and the same SIL loop
              entirely in C (bench/sil_loop.c), with their agreement.
-tools        wall time of `python -m codegen` and `python -m derivation`.
+tools        wall time of `python -m codegen` and `python -m derivation` on the same params file.
+m4           instructions per step on the emulated Cortex-M4 (firmware/ PIL harness), or what the
+             firmware report of the same params file says (--quick).
+
+The generated C is the tree of the params file (codegen.emit.tree_for: generated/ for
+params/paper.toml, build/<stem>/ for any other file); every number of the scenario comes from it.
 
 Wall-clock ratios are against a baseline timed in the same run, interleaved with it, never
 absolute thresholds. Nothing here asserts a timing.
@@ -42,10 +47,6 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 BENCH = Path(__file__).resolve().parent
-GEN_DOUBLE = ROOT / "generated" / "c"
-GEN_SINGLE = ROOT / "generated" / "c_f32"
-PARAMS = ROOT / "params" / "paper.toml"
-M4_REPORT = ROOT / "build" / "firmware" / "report.json"
 
 SCHEMA = "pam-ftc-bench/1"
 CFLAGS = ("-O2", "-ffp-contract=off", "-std=c99")
@@ -70,6 +71,32 @@ def log(msg: str) -> None:
     print(f"[bench] {msg}", file=sys.stderr, flush=True)
 
 
+@dataclasses.dataclass(frozen=True)
+class Trees:
+    """The generated double and single C of one params file."""
+    double: Path
+    single: Path
+
+    @staticmethod
+    def of(params) -> "Trees":
+        from codegen.emit import tree_for
+        root = tree_for(params)
+        return Trees(root / "c", root / "c_f32")
+
+
+def rate(ts: float) -> str:
+    """The sample rate 1/ts as a label: '500 Hz', '2.5 kHz'."""
+    hz = 1.0 / ts
+    return f"{hz / 1000:.4g} kHz" if hz >= 1000 else f"{hz:.4g} Hz"
+
+
+def law(params) -> tuple[str, str]:
+    return params.controller.regressor, params.controller.discretization
+
+
+BASELINE_LAW = ("paper", "euler")     # what bench/baseline/baseline.c implements
+
+
 # --------------------------------------------------------------------------------------------
 # Variants of the step
 # --------------------------------------------------------------------------------------------
@@ -87,60 +114,72 @@ class Variant:
     match: str = "baseline_double"   # the baseline doing the same job (same precision and checks)
     description: str = ""
     tanh: str = "libm tanh"
+    fixed_law: bool = False   # hand-written for BASELINE_LAW only, whatever the params file's law
 
 
-def variants(work: Path) -> list[Variant]:
+def variants(work: Path, trees: Trees) -> list[Variant]:
     """Every variant of the step, in table order. CasADi's and SymPy's C are emitted into ``work``."""
     bl = BENCH / "baseline" / "baseline.c"
+    GEN_DOUBLE, GEN_SINGLE = trees.double, trees.single   # noqa: N806 (the params file's trees)
+    dbl, sgl = os.path.relpath(GEN_DOUBLE, ROOT), os.path.relpath(GEN_SINGLE, ROOT)
     return [
         Variant("gen_double", "api", "double", True, "pam_ftc_step", (GEN_DOUBLE / "pam_ftc.c",), (GEN_DOUBLE,),
-                match="baseline_double", description="generated/c pam_ftc_step (the product)"),
+                match="baseline_double", description=f"{dbl} pam_ftc_step (the product)"),
         Variant("gen_double_core", "api", "double", False, "bench_gen_core_step", (BENCH / "gen_core.c",),
                 (GEN_DOUBLE,), match="baseline_double_noval",
-                description="generated/c numeric core alone (pam_ftc_core, no checks)"),
+                description=f"{dbl} numeric core alone (pam_ftc_core, no checks)"),
         Variant("baseline_double", "api", "double", True, "bl_step", (bl,), (GEN_DOUBLE,),
-                match="baseline_double", description="hand-written, full contract (bench/baseline/baseline.c)"),
+                match="baseline_double", description="hand-written, full contract (bench/baseline/baseline.c)",
+                fixed_law=True),
         Variant("baseline_double_noval", "api", "double", False, "bl_step_noval", (bl,), (GEN_DOUBLE,),
-                match="baseline_double_noval", description="hand-written, arithmetic only, no checks"),
+                match="baseline_double_noval", description="hand-written, arithmetic only, no checks",
+                fixed_law=True),
         Variant("casadi_emitted", "casadi", "double", False, "pam_ftc_step", (work / "casadi" / "casadi_step.c",),
                 (work / "casadi",), match="baseline_double_noval",
                 description="CasADi f.generate() as emitted, pam_ftc_step(arg,res,iw,w,mem)"),
         Variant("sympy_cse", "sympy", "double", False, "sympy_step", (work / "sympy" / "sympy_step.c",), (),
                 match="baseline_double_noval", description="sympy.cse + sympy.ccode of the step"),
         Variant("gen_single", "api", "single", True, "pam_ftc_step", (GEN_SINGLE / "pam_ftc.c",), (GEN_SINGLE,),
-                match="baseline_single", description="generated/c_f32 pam_ftc_step (the product)",
+                match="baseline_single", description=f"{sgl} pam_ftc_step (the product)",
                 tanh="pam_ftc_tanhf (portable)"),
         Variant("gen_single_core", "api", "single", False, "bench_gen_core_step", (BENCH / "gen_core.c",),
                 (GEN_SINGLE,), match="baseline_single_noval",
-                description="generated/c_f32 numeric core alone (no checks)", tanh="pam_ftc_tanhf (portable)"),
+                description=f"{sgl} numeric core alone (no checks)", tanh="pam_ftc_tanhf (portable)"),
         Variant("baseline_single", "api", "single", True, "bl_step", (bl,), (GEN_SINGLE,), ("BL_SINGLE",),
                 match="baseline_single", description="hand-written float, full contract, portable tanhf",
-                tanh="bl_tanhf: pam_ftc_tanhf's algorithm and constants"),
+                tanh="bl_tanhf: pam_ftc_tanhf's algorithm and constants", fixed_law=True),
         Variant("baseline_single_noval", "api", "single", False, "bl_step_noval", (bl,), (GEN_SINGLE,),
                 ("BL_SINGLE",), match="baseline_single_noval",
                 description="hand-written float, no checks, portable tanhf",
-                tanh="bl_tanhf: pam_ftc_tanhf's algorithm and constants"),
+                tanh="bl_tanhf: pam_ftc_tanhf's algorithm and constants", fixed_law=True),
         Variant("baseline_single_libm", "api", "single", True, "bl_step", (bl,), (GEN_SINGLE,),
                 ("BL_SINGLE", "BL_LIBM_TANHF"), match="baseline_single",
-                description="hand-written float, full contract, glibc tanhf", tanh="glibc tanhf"),
+                description="hand-written float, full contract, glibc tanhf", tanh="glibc tanhf",
+                fixed_law=True),
     ]
 
 
-NULL_VARIANT = Variant("harness_null", "api", "double", False, "bench_null_step", (BENCH / "null_step.c",),
-                       (GEN_DOUBLE,), description="empty step: the harness's own cost per call")
+def null_variant(trees: Trees) -> Variant:
+    return Variant("harness_null", "api", "double", False, "bench_null_step", (BENCH / "null_step.c",),
+                   (trees.double,), description="empty step: the harness's own cost per call")
 
 
 # --------------------------------------------------------------------------------------------
-# Inputs: records of the paper's closed loop, invalid cases
+# Inputs: records of the params file's closed loop, invalid cases
 # --------------------------------------------------------------------------------------------
 
 def make_records(params, n: int = N_RECORDS) -> tuple[np.ndarray, np.ndarray, dict]:
-    """``n`` samples of the Section 5 SIL run (20 s), evenly spaced, each with the estimates in use.
+    """``n`` samples of the params file's SIL run (its horizon), evenly spaced, each with the
+    estimates in use. A run that stopped early (a diverging loop) gives the samples it has.
 
     Returns (gains[8], records[n, 12], description)."""
     from simulation.sil import reference, run_sil
     out = run_sil(params, "double")
-    idx = np.unique(np.round(np.linspace(0, len(out["t"]) - 1, n)).astype(int))
+    m = min(len(out["t"]), len(out["x1"]), len(out["x2"]), len(out["p_hat"]), len(out["g_hat"]))
+    if m == 0:
+        raise RuntimeError(f"the SIL run of {params.path} stopped before its first sample "
+                           f"({out.get('stopped')}): no records to benchmark")
+    idx = np.unique(np.round(np.linspace(0, m - 1, n)).astype(int))
     rec = np.empty((len(idx), 12))
     for j, k in enumerate(idx):
         rec[j, :2] = out["x1"][k], out["x2"][k]
@@ -149,8 +188,10 @@ def make_records(params, n: int = N_RECORDS) -> tuple[np.ndarray, np.ndarray, di
         rec[j, 8:12] = out["g_hat"][k]
     g = params.gains
     gains = np.array([g.lambda_s, g.gamma0, g.gamma1, g.gamma2, g.h1, g.h2, g.eps_v, params.simulation.ts])
-    desc = {"n": int(len(idx)), "source": "simulation.sil.run_sil(load_params(), 'double'), "
-            f"{len(out['t'])} samples, every ~{(len(out['t']) - 1) / (len(idx) - 1):.1f}th taken",
+    every = (m - 1) / (len(idx) - 1) if len(idx) > 1 else 1.0
+    desc = {"n": int(len(idx)), "source": f"simulation.sil.run_sil(params, 'double') of {params.path}, "
+            f"{m} samples, every ~{every:.1f}th taken",
+            "stopped": _stopped(out),
             "t_first": float(out["t"][idx[0]]), "t_last": float(out["t"][idx[-1]]),
             "sha256": hashlib.sha256(gains.tobytes() + rec.tobytes()).hexdigest()}
     return gains, rec, desc
@@ -214,7 +255,7 @@ def write_cases(path: Path, cases: np.ndarray) -> None:
     np.concatenate(([float(len(cases))], cases.ravel())).astype("<f8").tofile(path)
 
 
-def oracle_outputs(gains: np.ndarray, rec: np.ndarray) -> np.ndarray:
+def oracle_outputs(gains: np.ndarray, rec: np.ndarray, regressor: str, discretization: str) -> np.ndarray:
     """The independent oracle's step (tests/oracle.py, NumPy/Python) on every record: [n, 9]."""
     sys.path.insert(0, str(ROOT / "tests"))
     try:
@@ -224,7 +265,7 @@ def oracle_outputs(gains: np.ndarray, rec: np.ndarray) -> np.ndarray:
     g = dict(zip(GAIN_NAMES, map(float, gains)))
     out = np.empty((len(rec), 9))
     for j, r in enumerate(rec):
-        v, s, pn, gn = oracle.step(*map(float, r[:5]), r[5:8], r[8:12], g, "paper", "euler")
+        v, s, pn, gn = oracle.step(*map(float, r[:5]), r[5:8], r[8:12], g, regressor, discretization)
         out[j] = [v, s, *pn, *gn]
     return out
 
@@ -233,10 +274,10 @@ def oracle_outputs(gains: np.ndarray, rec: np.ndarray) -> np.ndarray:
 # Emitters of the peers: CasADi as emitted, SymPy ccode of cse
 # --------------------------------------------------------------------------------------------
 
-def emit_casadi(folder: Path) -> dict:
+def emit_casadi(folder: Path, regressor: str, discretization: str) -> dict:
     """f.generate('casadi_step.c', {'with_header': True}) of codegen's step Function, into ``folder``."""
     from codegen.functions import controller_step
-    f = controller_step("paper", "euler")
+    f = controller_step(regressor, discretization)
     folder.mkdir(parents=True, exist_ok=True)
     with contextlib.chdir(folder):
         f.generate("casadi_step.c", {"with_header": True})
@@ -245,13 +286,13 @@ def emit_casadi(folder: Path) -> dict:
             "files": ["casadi_step.c", "casadi_step.h"]}
 
 
-def emit_sympy(folder: Path) -> dict:
+def emit_sympy(folder: Path, regressor: str, discretization: str) -> dict:
     """A C function from sympy.cse of the step's SymPy expressions, printed with sympy.ccode."""
     import sympy as sp
     from sympy.printing.c import C99CodePrinter
     from derivation import symbols as S
     from derivation.control_law import TS, controller_step as sym_step
-    st = sym_step("paper", "euler")
+    st = sym_step(regressor, discretization)
     exprs = [st.law.v, st.law.s, *st.p_hat_next, *st.g_hat_next]
     order = [S.x1, S.x2, S.x1d, S.x2d, S.x2d_dot, *S.p_hat, *S.g_hat, S.lambda_s, S.gamma0, S.gamma1,
              S.gamma2, S.h1, S.h2, S.eps_v, TS]
@@ -266,7 +307,8 @@ def emit_sympy(folder: Path) -> dict:
     pr = Printer()
     repl, red = sp.cse(exprs, symbols=sp.numbered_symbols("t"))
     lines = ["/* sympy_step.c -- emitted by python -m bench: sympy.cse + sympy.ccode of",
-             " * derivation.control_law.controller_step('paper', 'euler'): v, s, p_hat_next, g_hat_next. */",
+             f" * derivation.control_law.controller_step({regressor!r}, {discretization!r}): v, s, "
+             "p_hat_next, g_hat_next. */",
              "#include <math.h>", "",
              "void sympy_step(const double *z, double *r)", "{"]
     for i, sym in enumerate(order):
@@ -409,18 +451,43 @@ def compare_cases(name: str, got: np.ndarray, ref: np.ndarray, cases: np.ndarray
 # Section 1: the step
 # --------------------------------------------------------------------------------------------
 
-def bench_step(params, work: Path, calls: int, repeats: int) -> dict:
+class NothingToTime(Exception):
+    """The params file's closed loop gives no record that both generated builds accept."""
+
+
+def usable_records(exes: dict, gains: np.ndarray, rec: np.ndarray, desc: dict, rec_file: Path,
+                   work: Path) -> tuple[np.ndarray, dict]:
+    """The records both generated builds step with PAM_FTC_OK (all of them unless the loop
+    diverges: then its last samples overflow single, or even double, precision); rec_file rewritten."""
+    ok = np.ones(len(rec), bool)
+    for name in ("gen_double", "gen_single"):
+        ok &= harness_outputs(exes[name], "check", rec_file, work)[:len(rec), 0] == 0
+    if ok.all():
+        return rec, desc
+    if not ok.any():
+        raise NothingToTime(f"no record of the SIL run ({desc['source']}) is accepted by both generated "
+                            "builds: the loop diverges at once")
+    rec = rec[ok]
+    write_records(rec_file, gains, rec)
+    desc = {**desc, "n": int(len(rec)), "dropped_not_ok": int((~ok).sum()),
+            "sha256": hashlib.sha256(gains.tobytes() + rec.tobytes()).hexdigest()}
+    log(f"{desc['dropped_not_ok']} records dropped: a generated build refuses them (a diverging loop)")
+    return rec, desc
+
+
+def bench_step(params, work: Path, calls: int, repeats: int, trees: Trees) -> dict:
     t_start = time.perf_counter()
-    log("records: Section 5 SIL run (20 s) ...")
+    log(f"records: SIL run of {params.scenario.name} ({params.simulation.horizon:g} s at "
+        f"{rate(params.simulation.ts)}) ...")
     gains, rec, rec_desc = make_records(params)
     rec_file, cases_file = work / "records.bin", work / "cases.bin"
     write_records(rec_file, gains, rec)
-    cases = make_cases(gains, rec)
-    write_cases(cases_file, cases)
     log("emitting CasADi and SymPy C ...")
-    casadi_info = emit_casadi(work / "casadi")
-    sympy_info = emit_sympy(work / "sympy")
-    vs = variants(work)
+    casadi_info = emit_casadi(work / "casadi", *law(params))
+    sympy_info = emit_sympy(work / "sympy", *law(params))
+    vs, NULL_VARIANT = variants(work, trees), null_variant(trees)   # noqa: N806
+    # the hand-written baselines implement BASELINE_LAW only: for another law they are timed, not checked
+    baselines_apply = law(params) == BASELINE_LAW
     log(f"compiling {len(vs) + 1} harness executables ({' '.join(CFLAGS)}) ...")
     with concurrent.futures.ThreadPoolExecutor(max_workers=2) as ex:
         exes = dict(zip([v.name for v in vs] + [NULL_VARIANT.name],
@@ -428,11 +495,15 @@ def bench_step(params, work: Path, calls: int, repeats: int) -> dict:
     casadi_info["defined_symbols"] = [s for s in defined_symbols(exes["casadi_emitted"])
                                       if s.startswith(("pam_ftc_step", "casadi_step"))]
     assert "pam_ftc_step" in casadi_info["defined_symbols"], casadi_info["defined_symbols"]
+    rec, rec_desc = usable_records(exes, gains, rec, rec_desc, rec_file, work)
+    cases = make_cases(gains, rec)
+    write_cases(cases_file, cases)
 
     # --- correctness first: a wrong fast variant is worthless
     log("checking every variant's outputs against the oracle ...")
-    ref = {"double": oracle_outputs(gains, rec),
-           "single": oracle_outputs(gains.astype(np.float32).astype(float), rec.astype(np.float32).astype(float))}
+    ref = {"double": oracle_outputs(gains, rec, *law(params)),
+           "single": oracle_outputs(gains.astype(np.float32).astype(float), rec.astype(np.float32).astype(float),
+                                    *law(params))}
     outputs, agreement = {}, {}
     for v in vs:
         o = harness_outputs(exes[v.name], "check", rec_file, work)
@@ -446,7 +517,11 @@ def bench_step(params, work: Path, calls: int, repeats: int) -> dict:
             "all_status_ok": ok_rc, "normwise_error": dict(zip(OUTPUT_NAMES, map(float, nw))),
             "max_normwise_error": float(nw.max()), "max_componentwise_error": cw,
             "criterion": crit, "tolerance": tol,
+            "applies": baselines_apply or not v.fixed_law,
             "ok": ok_rc and bool((cw if crit == "componentwise" else nw.max()) <= tol)}
+        if not agreement[v.name]["applies"]:
+            agreement[v.name]["note"] = (f"hand-written for regressor/discretization {'/'.join(BASELINE_LAW)}; "
+                                         f"the params file's law is {'/'.join(law(params))}: not required to agree")
     for v in vs:                       # also against the generated build of the same precision
         gen = outputs["gen_double" if v.precision == "double" else "gen_single"]
         nw = float(normwise_error(outputs[v.name][:, 1:], gen[:, 1:]).max())
@@ -470,9 +545,9 @@ def bench_step(params, work: Path, calls: int, repeats: int) -> dict:
                 for v in vs if v.validates}
     threshold_probes = [{"input": w, **{name: rcs[i] for name, rcs in probe_rc.items()}}
                         for i, w in enumerate(probe_what)]
-    all_ok = all(a["ok"] for a in agreement.values())
+    all_ok = all(a["ok"] for a in agreement.values() if a["applies"])
     for name, a in agreement.items():
-        if not a["ok"]:
+        if not a["ok"] and a["applies"]:
             log(f"DISAGREEMENT: {name}: {json.dumps({k: a[k] for k in a if k != 'normwise_error'})[:800]}")
 
     # --- callgrind: deterministic instruction counts
@@ -517,6 +592,7 @@ def bench_step(params, work: Path, calls: int, repeats: int) -> dict:
             "agreement": agreement[v.name]}
     return {
         "baseline": "baseline_double",
+        "law": {"params": list(law(params)), "baselines": list(BASELINE_LAW), "baselines_apply": baselines_apply},
         "records": rec_desc, "n_contract_cases": int(len(cases)) + 4,
         "compiler": {"cc": _cc(), "cflags": list(CFLAGS), "ldflags": list(LDFLAGS), "libs": list(LIBS)},
         "callgrind_method": "valgrind --tool=callgrind --collect-atstart=no --toggle-collect=<entry>: "
@@ -564,12 +640,12 @@ def _plant_c(params, folder: Path, substeps: int) -> None:
         g.generate("bench_plant.c", {"with_header": True})
 
 
-def _sil_c(params, work: Path, substeps: int, n: int, repeats: int) -> tuple[np.ndarray, list[float]]:
+def _sil_c(params, work: Path, trees: Trees, substeps: int, n: int, repeats: int) -> tuple[np.ndarray, list[float]]:
     folder = work / f"plant{substeps}"
     _plant_c(params, folder, substeps)
-    exe = compile_exe(f"sil_loop_{substeps}", [(BENCH / "sil_loop.c", (GEN_DOUBLE, folder), ()),
+    exe = compile_exe(f"sil_loop_{substeps}", [(BENCH / "sil_loop.c", (trees.double, folder), ()),
                                                (folder / "bench_plant.c", (folder,), ()),
-                                               (GEN_DOUBLE / "pam_ftc.c", (GEN_DOUBLE,), ())], work)
+                                               (trees.double / "pam_ftc.c", (trees.double,), ())], work)
     traj = work / f"sil_c_{substeps}.out"
     p = _run([exe, n, repr(params.simulation.ts), repr(params.reference.amplitude), repr(params.reference.omega),
               repr(params.initial.x1), repr(params.initial.x2), repeats, traj])
@@ -577,7 +653,20 @@ def _sil_c(params, work: Path, substeps: int, n: int, repeats: int) -> tuple[np.
     return np.fromfile(traj, dtype="<f8").reshape(-1, 3), secs
 
 
-def bench_closed_loop(params, work: Path, horizon: float, repeats: int) -> dict:
+def _stopped(run: dict) -> str | None:
+    """A run's ``stopped`` (run_sil, run_continuous: {"t", "reason"} or None) as one sentence."""
+    stopped = run.get("stopped")
+    if stopped is None:
+        return None
+    if isinstance(stopped, dict) and "t" in stopped:
+        return f"stopped at t = {float(stopped['t']):g} s: {stopped.get('reason', '?')}"[:300]
+    return str(stopped)[:300]
+
+
+def bench_closed_loop(params, work: Path, horizon: float, repeats: int, trees: Trees) -> dict:
+    """The closed loop of the params file over ``horizon`` at its rate 1/ts, five ways. A loop that
+    diverges is a finding: every run is cut to the samples the SIL run completed, and a SciPy run
+    that fails is reported as failed."""
     import casadi as ca
     from scipy.integrate import solve_ivp
     from codegen.functions import closed_loop_rhs, rk4_step
@@ -585,28 +674,37 @@ def bench_closed_loop(params, work: Path, horizon: float, repeats: int) -> dict:
     from simulation.sil import run_sil
     t_start = time.perf_counter()
     ts = params.simulation.ts
-    n = round(horizon / ts)
-    tgrid = np.arange(n + 1) * ts
+    hz = rate(ts)
+    planned = round(horizon / ts)
     runs = {}
 
-    log(f"closed loop, {horizon:g} s at {1 / ts:g} Hz: SIL (generated C, Python loop) ...")
+    log(f"closed loop, {horizon:g} s at {hz}: SIL (generated C, Python loop) ...")
     sil, t_sil = _timed(lambda: run_sil(params, "double", horizon=horizon), repeats)
-    runs["sil"] = {"what": "simulation.sil.run_sil(load_params(), 'double'): generated C step via ctypes + "
+    n = min(len(sil["x1"]), planned)
+    stopped = _stopped(sil)
+    if n == 0:
+        return {"horizon": horizon, "ts": ts, "rate": hz, "planned_steps": planned, "steps": 0,
+                "stopped": stopped, "runs": {}, "accuracy": {}, "repeats": repeats,
+                "note": "the SIL run stopped before its first sample: nothing to time",
+                "seconds": time.perf_counter() - t_start}
+    horizon_run = n * ts
+    tgrid = np.arange(n + 1) * ts
+    runs["sil"] = {"what": "simulation.sil.run_sil(params, 'double'): generated C step via ctypes + "
                            "CasADi plant Function (4 RK4 substeps, ZOH), Python loop", "steps": n,
                    "seconds": _stats(t_sil)}
 
     log("SIL loop in C (generated step + CasADi-generated plant C) ...")
-    c4, t_c4 = _sil_c(params, work, 4, n, max(repeats, 5))
-    c32, _ = _sil_c(params, work, 32, n, 1)
+    c4, t_c4 = _sil_c(params, work, trees, 4, n, max(repeats, 5))
+    c32, _ = _sil_c(params, work, trees, 32, n, 1)
     runs["sil_c"] = {"what": "bench/sil_loop.c: the same sampled loop in C: generated pam_ftc_step + CasADi C "
                              "of the same plant step (4 RK4 substeps), same flags", "steps": n,
                      "seconds": _stats(t_c4)}
 
     log("CasADi RK4 of the continuous loop (run_continuous, h = ts) ...")
-    cont, t_cont = _timed(lambda: run_continuous(params, horizon=horizon, h=ts), repeats)
+    cont, t_cont = _timed(lambda: run_continuous(params, horizon=horizon_run, h=ts), repeats)
     runs["casadi_rk4"] = {"what": "simulation.continuous.run_continuous(params, h=ts): builds the RK4 step and "
                                   "a mapaccum loop, evaluates it (CasADi VM), then the law on the grid",
-                          "steps": n, "seconds": _stats(t_cont)}
+                          "steps": n, "seconds": _stats(t_cont), "stopped": _stopped(cont)}
     step = rk4_step(closed_loop_rhs(params, "linear"), ts)
     X, t = ca.SX.sym("X", 9), ca.SX.sym("t")
     loop = ca.Function("acc", [X, t], [step(t, X)]).mapaccum("loop", n)
@@ -620,63 +718,77 @@ def bench_closed_loop(params, work: Path, horizon: float, repeats: int) -> dict:
         import oracle
     finally:
         sys.path.pop(0)
-    prm = oracle.load(PARAMS)
+    prm = oracle.load(params.path)
     x0 = np.array(X0, dtype=float)
-    scipy_sol = {}
+    scipy_sol, failed = {}, {}
     for method in ("LSODA", "RK45"):
         log(f"SciPy solve_ivp {method} of the oracle's closed loop (rtol 1e-8, atol 1e-10) ...")
 
         def solve(m=method):
-            return solve_ivp(lambda tt, xx: oracle.closed_loop_rhs(prm, tt, xx), (0.0, horizon), x0, method=m,
-                             rtol=1e-8, atol=1e-10, t_eval=tgrid)
+            with np.errstate(all="ignore"):
+                return solve_ivp(lambda tt, xx: oracle.closed_loop_rhs(prm, tt, xx), (0.0, horizon_run), x0,
+                                 method=m, rtol=1e-8, atol=1e-10, t_eval=tgrid)
         sol, t_sp = _timed(solve, repeats)
-        if not sol.success:
-            raise RuntimeError(f"solve_ivp {method} failed: {sol.message}")
+        what = (f"scipy.integrate.solve_ivp(method='{method}', rtol=1e-8, atol=1e-10) of "
+                f"tests/oracle.py closed_loop_rhs (NumPy), dense output at the {hz} grid")
+        if not sol.success or sol.y.shape[1] != len(tgrid):
+            failed[method] = str(sol.message)[:300]
+            log(f"solve_ivp {method} failed: {failed[method]}")
+            continue
         scipy_sol[method] = sol
-        runs[f"scipy_{method.lower()}"] = {
-            "what": f"scipy.integrate.solve_ivp(method='{method}', rtol=1e-8, atol=1e-10) of "
-                    "tests/oracle.py closed_loop_rhs (NumPy), dense output at the 1 kHz grid",
-            "steps": n, "nfev": int(sol.nfev), "seconds": _stats(t_sp)}
+        runs[f"scipy_{method.lower()}"] = {"what": what, "steps": n, "nfev": int(sol.nfev),
+                                           "seconds": _stats(t_sp)}
 
-    ref = runs["scipy_lsoda"]["seconds"]["median"]
     for r in runs.values():
         med = r["seconds"]["median"]
         r["steps_per_second"] = r["steps"] / med
-        r["speedup_vs_scipy_lsoda"] = ref / med
-        r["speedup_vs_scipy_rk45"] = runs["scipy_rk45"]["seconds"]["median"] / med
+        for ref in ("scipy_lsoda", "scipy_rk45"):
+            r[f"speedup_vs_{ref}"] = runs[ref]["seconds"]["median"] / med if ref in runs else None
 
-    lsoda, rk45 = scipy_sol["LSODA"].y.T, scipy_sol["RK45"].y.T
-    rk4 = np.column_stack([cont["x1"], cont["x2"], cont["p_hat"], cont["g_hat"]])
+    late_from = horizon / 10
 
     def dmax(a, b):
-        d = np.abs(a[:, :2] - b[:, :2])
-        late = tgrid[:len(d)] > 2.0             # after the transient (x1(0) = 3 rad, |v| ~ 100 V)
-        k = int(np.argmax(d[:, 1]))
-        return {"x1": float(d[:, 0].max()), "x2": float(d[:, 1].max()), "t_of_max_x2": float(tgrid[k]),
-                "x1_after_2s": float(d[late, 0].max()) if late.any() else None,
-                "x2_after_2s": float(d[late, 1].max()) if late.any() else None}
+        m = min(len(a), len(b))
+        if m == 0:
+            return None
+        with np.errstate(invalid="ignore"):
+            d = np.abs(a[:m, :2] - b[:m, :2])
+        late = tgrid[:m] > late_from
+        k = int(np.nanargmax(d[:, 1])) if np.isfinite(d[:, 1]).any() else 0
+        return {"x1": float(np.nanmax(d[:, 0])), "x2": float(np.nanmax(d[:, 1])), "t_of_max_x2": float(tgrid[k]),
+                "x1_late": float(np.nanmax(d[late, 0])) if late.any() else None,
+                "x2_late": float(np.nanmax(d[late, 1])) if late.any() else None, "samples": m}
 
-    sil_x = np.column_stack([sil["x1"], sil["x2"]])
+    sil_x = np.column_stack([sil["x1"][:n], sil["x2"][:n]])
+    rk4 = np.column_stack([cont["x1"], cont["x2"]])
+    sol = {m: scipy_sol[m].y.T for m in scipy_sol}
+    pairs = {"scipy_rk45_vs_scipy_lsoda": ("RK45", "LSODA"), "casadi_rk4_vs_scipy_lsoda": (rk4, "LSODA"),
+             "casadi_rk4_vs_scipy_rk45": (rk4, "RK45"), "sil_vs_scipy_lsoda (sampling effect)": (sil_x, "LSODA")}
     accuracy = {
-        "note": "max |difference| over the 1 kHz grid (rad, rad/s), over the whole horizon and after t = 2 s. "
-                "The continuous runs solve the same ODE; the SIL solves the sampled-data loop (controller held "
-                "over each ts), a different model, so its difference from the continuous runs is the sampling "
-                "effect, not an integration error; its integration error is estimated against the same loop "
-                "with 32 RK4 substeps. The largest differences are all in the first 0.2 s, where x1(0) = 3 rad "
-                "drives |v| to ~100 V and the loop is stiff for a 1 ms (RK4) or 0.25 ms (SIL substep) step.",
-        "scipy_rk45_vs_scipy_lsoda": dmax(rk45, lsoda),
-        "casadi_rk4_vs_scipy_lsoda": dmax(rk4, lsoda),
-        "casadi_rk4_vs_scipy_rk45": dmax(rk4, rk45),
-        "sil_vs_scipy_lsoda (sampling effect)": dmax(sil_x, lsoda[:n]),
-        "sil_integration_error (4 vs 32 substeps)": dmax(sil_x, c32[:, :2]),
-        "sil_c_vs_sil (same loop in C vs Python)": {**dmax(c4, sil_x),
-                                                     "v": float(np.max(np.abs(c4[:, 2] - sil["v"])))},
-        "x_final": {"sil": [float(v) for v in sil["x_final"]], "casadi_rk4": [float(cont["x1"][-1]), float(cont["x2"][-1])],
-                    "scipy_lsoda": [float(v) for v in lsoda[-1, :2]], "scipy_rk45": [float(v) for v in rk45[-1, :2]]},
+        "note": f"max |difference| over the {hz} grid (rad, rad/s), over the whole run and after t = "
+                f"{late_from:g} s (the last nine tenths of the horizon: *_late). The continuous runs solve "
+                "the same ODE; the SIL solves the sampled-data loop (controller held over each ts), a "
+                "different model, so its difference from the continuous runs is the sampling effect, not an "
+                "integration error; its integration error is estimated against the same loop with 32 RK4 "
+                f"substeps. The RK4 runs step h = ts = {ts:g} s, the SIL plant ts/4 = {ts / 4:g} s; the "
+                "largest differences are where the loop is fastest (t_of_max_x2).",
+        "late_from": late_from,
     }
-    return {"horizon": horizon, "ts": ts, "repeats": repeats,
-            "steps_definition": "steps = horizon/ts = controller samples at 1 kHz (RK4: steps of h = ts); for "
-                                "SciPy the same number of 1 kHz grid points (it chooses its own steps: nfev)",
+    for name, (a, b) in pairs.items():
+        a = sol.get(a) if isinstance(a, str) else a
+        b = sol.get(b)
+        if a is not None and b is not None:
+            accuracy[name] = dmax(a, b)
+    accuracy["sil_integration_error (4 vs 32 substeps)"] = dmax(sil_x, c32[:, :2])
+    accuracy["sil_c_vs_sil (same loop in C vs Python)"] = {**dmax(c4, sil_x),
+                                                         "v": float(np.max(np.abs(c4[:n, 2] - sil["v"][:n])))}
+    last = lambda x: [float(v) for v in x[-1, :2]] if len(x) else None  # noqa: E731
+    accuracy["x_final"] = {"sil": [float(v) for v in (sil.get("x_final", sil_x[-1]) if n == planned else sil_x[-1])],
+                           "casadi_rk4": last(rk4), **{f"scipy_{m.lower()}": last(y) for m, y in sol.items()}}
+    return {"horizon": horizon, "ts": ts, "rate": hz, "repeats": repeats, "planned_steps": planned,
+            "steps": n, "stopped": stopped, "scipy_failed": failed or None,
+            "steps_definition": f"steps = horizon/ts = controller samples at {hz} (RK4: steps of h = ts); for "
+                                "SciPy the same number of grid points (it chooses its own steps: nfev)",
             "reference_for_speedup": "scipy_lsoda", "runs": runs, "accuracy": accuracy,
             "seconds": time.perf_counter() - t_start}
 
@@ -685,9 +797,16 @@ def bench_closed_loop(params, work: Path, horizon: float, repeats: int) -> dict:
 # Section 3: tools, and the Cortex-M4 placeholder
 # --------------------------------------------------------------------------------------------
 
-def bench_tools(repeats: int) -> dict:
+def shown(path) -> str:
+    """A path as the report shows it: relative to the repository when inside it."""
+    path = Path(path).resolve()
+    return os.path.relpath(path, ROOT) if path.is_relative_to(ROOT) else str(path)
+
+
+def bench_tools(params, repeats: int) -> dict:
     out = {}
-    for name, args in (("codegen", ["-m", "codegen"]), ("derivation", ["-m", "derivation", "--quiet"])):
+    for name, args in (("codegen", ["-m", "codegen", "--params", shown(params.path)]),
+                       ("derivation", ["-m", "derivation", "--quiet", "--params", shown(params.path)])):
         times = []
         for _ in range(repeats):
             with tempfile.TemporaryDirectory(prefix=f"bench-{name}-") as tmp:
@@ -714,15 +833,31 @@ def _find_sections(obj, pattern=re.compile(r"instr|icount|cycle", re.I), path=""
     return found
 
 
-def m4_section(report: Path = M4_REPORT) -> dict:
-    """What build/firmware/report.json (the Cortex-M4 PIL run, another job) says about instructions."""
+def m4_report(params) -> Path:
+    """The firmware report of the same params file: build/firmware/report.json for the reference,
+    build/<stem>/firmware/report.json otherwise (firmware.tools.out_for)."""
+    from derivation.cli import default_out
+    return default_out(params, ROOT / "build" / "firmware", "firmware") / "report.json"
+
+
+def m4_section(report: Path, params=None) -> dict:
+    """What the Cortex-M4 PIL run's report (python -m firmware pil, another job) says about
+    instructions; with ``params``, only if its sections were computed for that params file."""
     rel = os.path.relpath(report, ROOT)
     if not report.exists():
-        return {"present": False, "path": rel, "note": "absent: run the firmware PIL job to produce it"}
+        how = f" --params {shown(params.path)}" if params is not None else ""
+        return {"present": False, "path": rel, "note": f"absent: run python -m firmware pil{how} to produce it"}
     try:
         data = json.loads(report.read_text())
     except (OSError, ValueError) as exc:
         return {"present": False, "path": rel, "note": f"unreadable: {exc}"}
+    if params is not None and isinstance(data, dict):
+        data = {k: v for k, v in data.items()
+                if isinstance(v, dict) and v.get("params", {}).get("sha256") == params.sha256}
+        if not data:
+            return {"present": False, "path": rel,
+                    "note": f"computed for another params file than {shown(params.path)} (or before reports "
+                            f"named theirs): run python -m firmware pil --params {shown(params.path)}"}
     sections = _find_sections(data)
     summary = next(({"key": k, **{m: v[m] for m in ("median", "min", "max", "mean", "n") if m in v}}
                     for k, v in sections.items() if isinstance(v, dict) and "median" in v), None)
@@ -731,16 +866,19 @@ def m4_section(report: Path = M4_REPORT) -> dict:
             "note": None if sections else "no key matching instr|icount|cycle found"}
 
 
-def bench_m4(out: Path, reps: int = 20) -> dict:
+def bench_m4(out: Path, params, trees: Trees, reps: int = 20) -> dict:
     """Instructions per step on the emulated Cortex-M4 (QEMU -icount, firmware/ PIL harness) for the
     generated single build and for the hand-written single baseline (bench/baseline/baseline.c with
-    the same portable tanh), both driven by the same closed-loop sequence and cases."""
+    the same portable tanh), both driven by the same closed-loop sequence (the params file's SIL
+    run) and cases (its gains)."""
     from firmware import tools as fw_tools
     from firmware.pil import pil
     try:
         fw_tools.require(cross=True, qemu=True, native=True)
     except fw_tools.MissingTool as exc:   # says what to install
         return {"present": False, "note": f"Cortex-M4 tools missing ({exc})"}
+    GEN_SINGLE = trees.single   # noqa: N806 (the params file's single tree)
+
     def shim(name: str, entry: str, source: Path, defines: str = "") -> Path:
         """pam_ftc.c whose pam_ftc_step is `entry` of `source`, beside the generated init/defaults."""
         path = out / f"{name}_src" / "pam_ftc.c"
@@ -758,12 +896,12 @@ def bench_m4(out: Path, reps: int = 20) -> dict:
                                                "#define BENCH_GEN_CORE_INCLUDED_ALREADY 1\n")),
                 ("baseline_single_noval", shim("baseline_single_noval", "bl_step_noval", baseline_c, baseline)))
     res = {"present": True, "reps": reps,
-           "variants": {"generated_single": "generated/c_f32 pam_ftc_step (full contract)",
+           "variants": {"generated_single": f"{os.path.relpath(GEN_SINGLE, ROOT)} pam_ftc_step (full contract)",
                         "baseline_single": "bench/baseline bl_step (full contract)",
                         "generated_single_core": "generated numeric core alone, no checks (bench/gen_core.c)",
                         "baseline_single_noval": "bench/baseline bl_step_noval, no checks"}}
     for name, src in variants:
-        rep = pil(out / name, source=src, reps=reps, trace_steps=0)
+        rep = pil(out / name, params, source=src, reps=reps, trace_steps=0)
         ins = rep.get("instructions", {})
         res[name] = {k: ins.get(k) for k in ("median", "max", "min", "mean")}
         res[name]["bit_identical_with_x86"] = rep.get("bit_identical")
@@ -814,7 +952,9 @@ def targets(step: dict | None, loop: dict | None) -> list[dict]:
         r = loop["runs"]
         for ref in ("scipy_lsoda", "scipy_rk45"):
             for run in ("sil", "sil_c"):
-                s = r[run][f"speedup_vs_{ref}"]
+                s = r.get(run, {}).get(f"speedup_vs_{ref}")
+                if s is None:         # the run or its reference failed (a diverging loop)
+                    continue
                 t.append({"target": f"{run} >= 1000 x faster than {ref}", "value": s, "goal": 1000.0,
                           "met": s >= 1000.0, "detail": f"{s:.3g}x; missing factor {1000.0 / s:.3g}"
                           if s < 1000 else f"{s:.3g}x"})
@@ -848,36 +988,53 @@ def _digest(paths) -> str:
     return h.hexdigest()
 
 
-def run(quick: bool = False, calls: int | None = None, repeats: int | None = None,
+QUICK_HORIZON = 2.0     # s: --quick runs at most this much of the closed loop
+
+
+def run(params, quick: bool = False, calls: int | None = None, repeats: int | None = None,
         sections: tuple = ("step", "closed_loop", "tools"), keep: Path | None = None) -> dict:
-    from derivation.params import load_params
-    params = load_params()
+    """Every requested section for one params file (derivation.cli.load_checked)."""
+    trees = Trees.of(params)
     calls = calls or (20_000 if quick else 1_000_000)
     repeats = repeats or (5 if quick else 7)
+
+    def digest() -> dict:
+        return {"c": _digest([trees.double / "pam_ftc.c", trees.double / "pam_ftc.h"]),
+                "c_f32": _digest([trees.single / "pam_ftc.c", trees.single / "pam_ftc.h"])}
     result = {"schema": SCHEMA, "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
               "quick": quick, "machine": machine(),
-              "inputs": {"params": os.path.relpath(PARAMS, ROOT),
-                         "generated_sha256": {"c": _digest([GEN_DOUBLE / "pam_ftc.c", GEN_DOUBLE / "pam_ftc.h"]),
-                                              "c_f32": _digest([GEN_SINGLE / "pam_ftc.c", GEN_SINGLE / "pam_ftc.h"])}},
+              "inputs": {"params": shown(params.path), "params_sha256": params.sha256,
+                         "scenario": params.scenario.name, "ts": params.simulation.ts,
+                         "rate": rate(params.simulation.ts), "horizon": params.simulation.horizon,
+                         "controller": {"regressor": params.controller.regressor,
+                                        "discretization": params.controller.discretization},
+                         "generated": {"c": shown(trees.double), "c_f32": shown(trees.single)},
+                         "generated_sha256": digest()},
               "sections": list(sections)}
-    build = ROOT / "build" / "bench"
+    from derivation.cli import BUILD, is_reference, stem
+    build = BUILD / "bench" if is_reference(params) else BUILD / stem(params) / "bench"
     build.mkdir(parents=True, exist_ok=True)
     work = Path(keep) if keep else Path(tempfile.mkdtemp(prefix="run-", dir=build))
     work.mkdir(parents=True, exist_ok=True)
     try:
-        result["step"] = bench_step(params, work, calls, repeats) if "step" in sections else None
-        result["closed_loop"] = (bench_closed_loop(params, work, 2.0 if quick else params.simulation.horizon,
-                                                   2 if quick else 3) if "closed_loop" in sections else None)
-        result["tools"] = bench_tools(1 if quick else 3) if "tools" in sections else None
+        try:
+            result["step"] = bench_step(params, work, calls, repeats, trees) if "step" in sections else None
+        except NothingToTime as exc:
+            log(f"step section skipped: {exc}")
+            result["step"], result["step_skipped"] = None, str(exc)
+        horizon = min(QUICK_HORIZON, params.simulation.horizon) if quick else params.simulation.horizon
+        result["closed_loop"] = (bench_closed_loop(params, work, horizon, 2 if quick else 3, trees)
+                                 if "closed_loop" in sections else None)
+        result["tools"] = bench_tools(params, 1 if quick else 3) if "tools" in sections else None
     finally:
         if not keep:
             shutil.rmtree(work, ignore_errors=True)
-    end = {"c": _digest([GEN_DOUBLE / "pam_ftc.c", GEN_DOUBLE / "pam_ftc.h"]),
-           "c_f32": _digest([GEN_SINGLE / "pam_ftc.c", GEN_SINGLE / "pam_ftc.h"])}
+    end = digest()
     result["inputs"]["generated_changed_during_run"] = end != result["inputs"]["generated_sha256"]
     if result["inputs"]["generated_changed_during_run"]:
-        log("warning: generated/ changed while the benchmark ran; the numbers mix two versions")
-    result["m4"] = bench_m4(work.parent / "m4") if ("m4" in sections and not quick) else m4_section()
+        log("warning: the generated C changed while the benchmark ran; the numbers mix two versions")
+    result["m4"] = (bench_m4(build / "m4", params, trees) if ("m4" in sections and not quick)
+                    else m4_section(m4_report(params), params))
     result["targets"] = targets(result["step"], result["closed_loop"]) + m4_targets(result["m4"])
     result["machine"]["loadavg_end"] = list(os.getloadavg())
     return result

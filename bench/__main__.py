@@ -1,5 +1,10 @@
-"""`python -m bench [--calls N] [--out build/bench.json] [--quick]`: run the benchmarks, write the
-JSON and print the tables (ratios to baselines measured in the same run; see bench/__init__.py)."""
+"""`python -m bench [--params F] [--calls N] [--out FILE] [--quick]`: run the benchmarks of the
+controller generated from a params file, write the JSON and print the tables (ratios to baselines
+measured in the same run; see bench/__init__.py).
+
+Exit status: 0 success; 1 the variants disagree on the outputs, or a step failed; 2 the params file
+or an option is invalid (nothing written); 130 interrupted.
+"""
 from __future__ import annotations
 
 import argparse
@@ -7,18 +12,24 @@ import json
 import sys
 from pathlib import Path
 
-from . import ROOT, run
+from derivation.params import DEFAULT_PARAMS
+
+from . import QUICK_HORIZON, ROOT, rate, run
 
 SECTIONS = ("step", "closed_loop", "tools", "m4")   # m4 is skipped by --quick
+CALLS_MAX, REPEATS_MAX = 100_000_000, 1000
+EPILOG = ("exit status: 0 success; 1 the variants disagree on the outputs, or a step failed; 2 the "
+          "params file or an option is invalid (nothing written); 130 interrupted")
 
 
 def _f(x, fmt=".1f"):
     return "-" if x is None else format(x, fmt)
 
 
-def step_table(step: dict) -> list[str]:
+def step_table(step: dict, inputs: dict) -> list[str]:
     c = step["compiler"]
-    lines = [f"Controller step: {step['records']['n']} records of the Section 5 SIL run; "
+    lines = [f"Controller step: {step['records']['n']} records of the SIL run of {inputs['scenario']} "
+             f"({inputs['horizon']:g} s at {inputs['rate']}); "
              f"gcc {' '.join(c['cflags'])}; baseline = {step['baseline']}; 'x match' = ratio to the "
              "hand-written baseline doing the same job (same precision, same checks)",
              f"{'variant':24s} {'checks':6s} {'Ir/call':>8s} {'x base':>7s} {'x match':>7s}   "
@@ -28,7 +39,8 @@ def step_table(step: dict) -> list[str]:
         a = v["agreement"]
         err = a["max_componentwise_error"] if a["criterion"] == "componentwise" else a["max_normwise_error"]
         cases = a.get("contract_cases")
-        agree = ("ok" if a["ok"] else "FAILED") + f" ({a['criterion'][:4]} {err:.1e}"
+        agree = ("ok" if a["ok"] else "FAILED" if a.get("applies", True) else "differs, not required"
+                 ) + f" ({a['criterion'][:4]} {err:.1e}"
         agree += f"; {cases['n_cases']} contract cases {'ok' if cases['ok'] else 'MISMATCH'})" if cases else ")"
         lines.append(f"{name:24s} {'yes' if v['validates'] else 'no':6s} {v['callgrind']['ir_per_call']:8.1f} "
                      f"{v['ratio_to_baseline']['ir']:7.2f} {v['ratio_to_match']['ir']:7.2f}   "
@@ -44,23 +56,32 @@ def step_table(step: dict) -> list[str]:
     lines.append("threshold probes (status codes, not required to agree): " + "; ".join(
         f"{p['input'].split(',')[0]}: " + ", ".join(f"{k}={v}" for k, v in p.items() if k != "input")
         for p in step["threshold_probes"]["cases"]))
+    if not step.get("law", {}).get("baselines_apply", True):
+        lines.append(f"the hand-written baselines implement {'/'.join(step['law']['baselines'])}, the params file's "
+                     f"law is {'/'.join(step['law']['params'])}: their agreement is reported, not required")
     return lines
 
 
-def loop_table(loop: dict) -> list[str]:
-    lines = [f"Closed loop, Section 5: {loop['horizon']:g} s at {1 / loop['ts']:g} Hz "
-             f"({loop['repeats']} repeats, median); speedups relative to the SciPy oracle runs",
+def loop_table(loop: dict, inputs: dict) -> list[str]:
+    stop = (f"; the loop ran {loop['steps']} of {loop['planned_steps']} samples ({loop['stopped']})"
+            if loop.get("stopped") else "")
+    lines = [f"Closed loop, {inputs['scenario']}: {loop['horizon']:g} s at {rate(loop['ts'])} "
+             f"({loop['repeats']} repeats, median); speedups relative to the SciPy oracle runs" + stop,
              f"{'run':18s} {'steps':>6s} {'seconds median [min..max]':>28s} {'steps/s':>10s} "
              f"{'x lsoda':>9s} {'x rk45':>9s}"]
     for name, r in loop["runs"].items():
         s = r["seconds"]
         lines.append(f"{name:18s} {r['steps']:6d} {s['median']:10.4f} [{s['min']:.4f}..{s['max']:.4f}] "
-                     f"{r['steps_per_second']:10.3g} {r['speedup_vs_scipy_lsoda']:9.3g} {r['speedup_vs_scipy_rk45']:9.3g}"
+                     f"{r['steps_per_second']:10.3g} {_f(r['speedup_vs_scipy_lsoda'], '9.3g'):>9s} "
+                     f"{_f(r['speedup_vs_scipy_rk45'], '9.3g'):>9s}"
                      + (f"   nfev {r['nfev']}" if "nfev" in r else ""))
+    for method, why in (loop.get("scipy_failed") or {}).items():
+        lines.append(f"  solve_ivp {method} failed: {why}")
+    late_from = loop["accuracy"].get("late_from")
     for k, v in loop["accuracy"].items():
         if isinstance(v, dict) and "x1" in v:
-            late = (f"; after 2 s: x1 {v['x1_after_2s']:.2e}, x2 {v['x2_after_2s']:.2e}"
-                    if v.get("x1_after_2s") is not None else "")
+            late = (f"; after {late_from:g} s: x1 {v['x1_late']:.2e}, x2 {v['x2_late']:.2e}"
+                    if v.get("x1_late") is not None else "")
             lines.append(f"  max |dx| {k}: x1 {v['x1']:.2e}, x2 {v['x2']:.2e} (t = {v['t_of_max_x2']:.3f} s)"
                          + late + (f", v {v['v']:.2e}" if "v" in v else ""))
     return lines
@@ -72,35 +93,62 @@ def tools_table(tools: dict) -> list[str]:
         f" ({v['repeats']} runs)" for v in tools.values()]
 
 
+def check_args(args, sections: tuple) -> Path:
+    """Options and --out checked (UsageError: exit 2) before anything runs; the JSON's path."""
+    from derivation.cli import UsageError
+    bad = set(sections) - set(SECTIONS)
+    if bad or not sections:
+        raise UsageError(f"--sections = {','.join(sections) or '(empty)'}: choose from {','.join(SECTIONS)}")
+    for name, value, hi in (("--calls", args.calls, CALLS_MAX), ("--repeats", args.repeats, REPEATS_MAX)):
+        if value is not None and not 1 <= value <= hi:
+            raise UsageError(f"{name} = {value}: must be in 1..{hi}")
+    if args.out is not None and args.out.is_dir():
+        raise UsageError(f"--out = {args.out}: is a folder; --out names the JSON file")
+    return args.out
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m bench", description=__doc__.split("\n")[0], epilog=EPILOG)
+    ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: params/paper.toml)")
     ap.add_argument("--calls", type=int, default=None,
-                    help="timed calls per repeat of each step variant (default 1000000; --quick 20000)")
-    ap.add_argument("--repeats", type=int, default=None, help="timing repeats (default 7; --quick 5)")
-    ap.add_argument("--out", type=Path, default=ROOT / "build" / "bench.json", help="JSON output (default: %(default)s)")
+                    help=f"timed calls per repeat of each step variant (default 1000000; --quick 20000; at most {CALLS_MAX})")
+    ap.add_argument("--repeats", type=int, default=None,
+                    help=f"timing repeats (default 7; --quick 5; at most {REPEATS_MAX})")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="JSON output file (default: build/bench.json for params/paper.toml, "
+                         "build/<params stem>/bench.json for any other file)")
     ap.add_argument("--quick", action="store_true",
-                    help="smoke test: few calls, 2 s closed loop, one run of each tool (callgrind counts are "
-                         "the same as in a full run)")
+                    help=f"smoke test: few calls, at most {QUICK_HORIZON:g} s of the closed loop, one run of each tool (callgrind "
+                         "counts are the same as in a full run); the M4 section is read from the firmware report")
     ap.add_argument("--sections", default=",".join(SECTIONS),
                     help=f"comma-separated subset of {','.join(SECTIONS)} (default: all)")
     ap.add_argument("--keep-build", type=Path, default=None, metavar="DIR",
-                    help="build in DIR and keep it (default: a temporary folder under build/bench/, removed)")
+                    help="build in DIR and keep it (default: a temporary folder under build/bench/, or "
+                         "build/<params stem>/bench/ for another file than params/paper.toml, removed)")
     args = ap.parse_args(argv)
     sections = tuple(s.strip() for s in args.sections.split(",") if s.strip())
-    bad = set(sections) - set(SECTIONS)
-    if bad:
-        ap.error(f"unknown sections {sorted(bad)}; choose from {SECTIONS}")
-    result = run(quick=args.quick, calls=args.calls, repeats=args.repeats, sections=sections, keep=args.keep_build)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=1, allow_nan=False) + "\n")
+    from derivation.cli import check_out, default_out, load_checked
+    from derivation.report import write_atomic
+    out = check_args(args, sections)
+    if args.keep_build is not None:
+        check_out(args.keep_build, "--keep-build")
+    params = load_checked(args.params)
+    if out is None:
+        out = default_out(params, ROOT / "build" / "bench.json", "bench.json")
+    check_out(out.parent, "--out's folder")
+    result = run(params, quick=args.quick, calls=args.calls, repeats=args.repeats, sections=sections,
+                 keep=args.keep_build)
+    write_atomic({out: json.dumps(result, indent=1, allow_nan=False) + "\n"})
     m = result["machine"]
     lines = [f"pam-ftc bench{' (quick)' if result['quick'] else ''}: {m['cpu']} ({m['cpus']} CPUs), load "
              f"{m['loadavg_start'][0]:.2f} -> {m['loadavg_end'][0]:.2f}; wall-clock numbers are noisy, "
              "instruction counts are not", ""]
     if result.get("step"):
-        lines += step_table(result["step"]) + [""]
+        lines += step_table(result["step"], result["inputs"]) + [""]
+    elif result.get("step_skipped"):
+        lines += [f"Controller step: skipped: {result['step_skipped']}", ""]
     if result.get("closed_loop"):
-        lines += loop_table(result["closed_loop"]) + [""]
+        lines += loop_table(result["closed_loop"], result["inputs"]) + [""]
     if result.get("tools"):
         lines += tools_table(result["tools"]) + [""]
     if result["targets"]:
@@ -116,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
                 ga, gb = m4[a], m4[b]
                 lines.append(f"  {a:22s} {ga['median']:6.1f} [{ga['min']:.1f}..{ga['max']:.1f}]   {b:22s} "
                              f"{gb['median']:6.1f} [{gb['min']:.1f}..{gb['max']:.1f}]   ratio {m4[ratio]:.2f}")
-    elif m4.get("present"):                                    # read from build/firmware/report.json
+    elif m4.get("present"):                                    # read from the same file's firmware report
         sm = m4.get("summary")
         x86 = (result.get("step") or {}).get("variants", {}).get("gen_single")
         text = (f"{sm['key']}: median {sm['median']} [{sm.get('min')}..{sm.get('max')}] instructions per step"
@@ -126,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
         lines.append(f"Cortex-M4 ({m4['path']}): {text}")
     else:
         lines.append(f"Cortex-M4: {m4.get('note')}")
-    lines.append(f"wrote {args.out}")
+    lines.append(f"wrote {out}")
     print("\n".join(lines))
     ok = not result.get("step") or result["step"]["agreement_all_ok"]
     if not ok:
@@ -134,5 +182,10 @@ def main(argv: list[str] | None = None) -> int:
     return 0 if ok else 1
 
 
+def cli(argv: list[str] | None = None) -> int:
+    from derivation.cli import guarded
+    return guarded("python -m bench", main, argv)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli())

@@ -1,4 +1,9 @@
-"""CLI: python -m firmware {build,pil}. Exit 0 success, 1 failure, 2 a tool is missing."""
+"""CLI: python -m firmware {build,pil} [--params F]: the controller generated from a params file on
+the Cortex-M4F.
+
+Exit status: 0 success; 1 a step failed (compile error, QEMU crash, outputs not bit-identical);
+2 a required tool is missing, or the params file or an option is invalid (nothing written).
+"""
 from __future__ import annotations
 
 import argparse
@@ -6,62 +11,130 @@ import json
 import sys
 from pathlib import Path
 
-from .tools import DEFAULT_OUT, DEFAULT_SOURCE, MissingTool, ToolError
+from derivation.params import DEFAULT_PARAMS
+
+from .tools import MissingTool, ToolError
+
+EPILOG = ("exit status: 0 success; 1 a step failed (compile error, QEMU crash, outputs not "
+          "bit-identical); 2 a required tool is missing, or the params file or an option is invalid "
+          "(nothing written); 130 interrupted")
+RUNS_MAX, TIMEOUT_MAX = 10, 86_400.0
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT,
-                   help="build directory; report.json is written there (default: build/firmware)")
-    p.add_argument("--source", type=Path, default=DEFAULT_SOURCE,
-                   help="the controller's C file, pam_ftc.h beside it (default: generated/c_f32/pam_ftc.c)")
+    p.add_argument("--params", type=Path, default=DEFAULT_PARAMS,
+                   help="params TOML file (default: params/paper.toml)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="build directory; report.json is written there (default: build/firmware for "
+                        "params/paper.toml, build/<params stem>/firmware for any other file)")
+    p.add_argument("--source", type=Path, default=None,
+                   help="the controller's C file, pam_ftc.h beside it (default: c_f32/pam_ftc.c "
+                        "generated from --params: generated/ for params/paper.toml, build/<stem>/ "
+                        "otherwise)")
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m firmware", description=__doc__.splitlines()[0])
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m firmware", description=__doc__.splitlines()[0],
+                                 epilog=EPILOG)
     sub = ap.add_subparsers(dest="command", required=True)
     b = sub.add_parser("build", help="cross-compile for the Cortex-M4F; sizes and stack figures",
+                       epilog=EPILOG,
                        description="Cross-compile the controller for the Cortex-M4F, link the example "
-                                   "firmware and the PIL harness, report text/data/bss, the linked "
+                                   "firmware (its reference, start and sample period from the params "
+                                   "file) and the PIL harness, report text/data/bss, the linked "
                                    "step's text including libm, and pam_ftc_step's worst-case stack "
                                    "(.su + call graph, disassembly, painted on QEMU).")
     _common(b)
     b.add_argument("--no-paint", action="store_true", help="skip the stack-painting run on QEMU")
     b.add_argument("--no-run-example", action="store_true", help="do not run the example on QEMU")
-    p = sub.add_parser("pil", help="processor-in-the-loop on QEMU vs x86, bit for bit",
-                       description="Run the closed-loop sequence of the SIL run and random single "
-                                   "steps through pam_ftc_step on QEMU's Cortex-M4F and natively on "
-                                   "x86-64; compare every output bit for bit; count instructions "
-                                   "per step on the M4.")
+    from .inputs import CASES_MAX, SEQ_MAX, fixed_cases
+    from .pil import REPS_MAX
+    p = sub.add_parser("pil", help="processor-in-the-loop on QEMU vs x86, bit for bit", epilog=EPILOG,
+                       description="Run the closed-loop sequence of the params file's SIL run and "
+                                   "random single steps through pam_ftc_step on QEMU's Cortex-M4F and "
+                                   "natively on x86-64; compare every output bit for bit; count "
+                                   "instructions per step on the M4.")
     _common(p)
-    p.add_argument("--cases", type=int, default=2000, help="random single-step cases (default 2000; "
-                   "about 150 hand-made cases are added)")
+    p.add_argument("--cases", type=int, default=2000,
+                   help=f"random single-step cases (default 2000, at most {CASES_MAX - fixed_cases()}; "
+                        f"{fixed_cases()} tanh-range and hand-made cases are added)")
     p.add_argument("--seed", type=int, default=20261201, help="seed of the random cases")
     p.add_argument("--reps", type=int, default=50,
-                   help="repetitions of each timed step (default 50; resolution 40/reps instructions)")
+                   help=f"repetitions of each timed step (default 50, at most {REPS_MAX}; "
+                        "resolution 40/reps instructions)")
     p.add_argument("--timed", type=int, default=None,
-                   help="time only the first N steps of the sequence (default: all)")
+                   help=f"time only the first N steps of the sequence (default: all; at most {SEQ_MAX})")
     p.add_argument("--seq-len", type=int, default=None,
-                   help="use only the first N steps of the closed-loop sequence (default: all 20,000)")
+                   help="use only the first N steps of the closed-loop sequence (default: all "
+                        f"horizon/ts samples of the SIL run, at most {SEQ_MAX})")
     p.add_argument("--runs", type=int, default=1,
-                   help="QEMU runs; with 2 or more the instruction counts are checked for determinism")
-    p.add_argument("--timeout", type=float, default=300, help="seconds per QEMU run (default 300)")
+                   help=f"QEMU runs (at most {RUNS_MAX}); with 2 or more the instruction counts are "
+                        "checked for determinism")
+    p.add_argument("--timeout", type=float, default=300,
+                   help="seconds per QEMU run (default 300)")
     p.add_argument("--require-bit-exact", action=argparse.BooleanOptionalAction, default=True,
                    help="exit 1 unless every output is bit-identical to x86 (default: on)")
     p.add_argument("--json", action="store_true", help="print the report section as JSON")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def check_options(args) -> None:
+    """Refuse a count or a time outside what the harness holds, as a UsageError (exit 2)."""
+    import math
+
+    from derivation.cli import UsageError
+
+    from .inputs import CASES_MAX, SEQ_MAX, fixed_cases
+    from .pil import REPS_MAX
+    if args.command != "pil":
+        return
+    limits = {"--cases": (args.cases, CASES_MAX - fixed_cases()), "--reps": (args.reps, REPS_MAX),
+              "--timed": (args.timed, SEQ_MAX), "--seq-len": (args.seq_len, SEQ_MAX),
+              "--runs": (args.runs, RUNS_MAX)}
+    for name, (value, hi) in limits.items():
+        if value is not None and not 1 <= value <= hi:
+            why = (f" (the harness holds {CASES_MAX} cases, {fixed_cases()} of them fixed)"
+                   if name == "--cases" else "")
+            raise UsageError(f"{name} = {value}: must be in 1..{hi}{why}")
+    if not 0 <= args.seed < 2**63:
+        raise UsageError(f"--seed = {args.seed}: must be in 0..2**63-1")
+    if not (math.isfinite(args.timeout) and 1 <= args.timeout <= TIMEOUT_MAX):
+        raise UsageError(f"--timeout = {args.timeout:g}: must be in 1..{TIMEOUT_MAX:g} seconds")
+
+
+def prepare(args):
+    """Options, params file, --out and --source checked before anything is written."""
+    from derivation.cli import UsageError, check_out, load_checked
+
+    from .tools import out_for, source_for
+    check_options(args)
+    params = load_checked(args.params)
+    out = check_out(args.out if args.out is not None else out_for(params))
+    if args.source is not None:
+        if not args.source.is_file() or not (args.source.parent / "pam_ftc.h").is_file():
+            raise UsageError(f"--source = {args.source}: not a C file with pam_ftc.h beside it")
+        source = args.source
+    else:
+        source = source_for(params)
+    return params, out, source
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    params, out, source = prepare(args)
 
     from .build import build, merge_report, print_build
     try:
         if args.command == "build":
-            rep = build(args.out, args.source, paint=not args.no_paint, example=not args.no_run_example)
-            path = merge_report(args.out, "build", rep)
+            rep = build(out, source, params, paint=not args.no_paint, example=not args.no_run_example)
+            path = merge_report(out, "build", rep)
             print_build(rep)
             print(f"wrote {path}")
             return 0
         from .pil import pil, print_pil
-        rep = pil(args.out, source=args.source, n_cases=args.cases, seed=args.seed, reps=args.reps,
+        rep = pil(out, params, source=source, n_cases=args.cases, seed=args.seed, reps=args.reps,
                   timed=args.timed, seq_len=args.seq_len, runs=args.runs, timeout=args.timeout)
-        path = merge_report(args.out, "pil", rep)
+        path = merge_report(out, "pil", rep)
         if args.json:
             print(json.dumps(rep, indent=2))
         print_pil(rep)
@@ -93,5 +166,10 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def cli(argv: list[str] | None = None) -> int:
+    from derivation.cli import guarded
+    return guarded("python -m firmware", main, argv)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli())

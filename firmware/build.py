@@ -6,20 +6,31 @@ import statistics
 from pathlib import Path
 
 from . import analysis, inputs
-from .tools import (DEFAULT_SOURCE, HARNESS_FLAGS, SRC, Build, ToolError, compile_commands, qemu,
+from .tools import (HARNESS_FLAGS, SRC, Build, ToolError, compile_commands, example_defines, qemu,
                     require)
 
 STEP = "pam_ftc_step"
 
 
-def build_images(out: Path, source: Path = DEFAULT_SOURCE) -> dict:
-    """Compile and link: the controller object, the example firmware and the PIL harness."""
+def params_summary(params) -> dict:
+    """Which params file a report section was computed for, and the scenario numbers it used."""
+    return {"path": str(params.path), "sha256": params.sha256, "scenario": params.scenario.name,
+            "ts": params.simulation.ts, "horizon": params.simulation.horizon,
+            "reference": {"amplitude": params.reference.amplitude, "omega": params.reference.omega},
+            "initial": {"x1": params.initial.x1, "x2": params.initial.x2},
+            "gains": dict(zip(inputs.GAIN_NAMES, inputs.file_gains(params)))}
+
+
+def build_images(out: Path, source: Path, params) -> dict:
+    """Compile and link: the controller object, the example firmware (its scenario from the params
+    file, as -D macros) and the PIL harness."""
     require(cross=True)
     b = Build(out, source)
     out.mkdir(parents=True, exist_ok=True)
     ctl = b.controller()
     start = b.startup()
-    example = b.link("example", [start, b.cc(SRC / "main_example.c", HARNESS_FLAGS), ctl])
+    example = b.link("example", [start, b.cc(SRC / "main_example.c",
+                                             HARNESS_FLAGS + example_defines(params)), ctl])
     pil = b.link("pil", [start, b.cc(SRC / "pil_main.c", HARNESS_FLAGS), ctl])
     return {"build": b, "controller": ctl, "startup": start, "example": example, "pil": pil}
 
@@ -69,16 +80,17 @@ def step_footprint(elf: Path, su: Path, ci: Path) -> dict:
     }
 
 
-def paint_stack(pil_elf: Path, folder: Path, timeout: float = 60) -> dict:
-    """Run the PIL harness on a probe set (a synthetic closed loop and the random + hand-made
-    cases) with the stack below pam_ftc_step painted; its high-water mark in bytes."""
+def paint_stack(pil_elf: Path, folder: Path, params, timeout: float = 60) -> dict:
+    """Run the PIL harness on a probe set (a synthetic closed loop of the params file's scenario and
+    the random + hand-made cases with its gains) with the stack below pam_ftc_step painted; its
+    high-water mark in bytes."""
     funcs = analysis.disassemble(pil_elf)
     extra = set(analysis.callees(funcs["run_all"], funcs)) - {
         "pam_ftc_gains_default", "pam_ftc_init", STEP}
     if extra:
         raise ToolError(f"pil_main.c's run_all calls {sorted(extra)} besides the controller: "
                         "the painted stack would not be pam_ftc_step's alone")
-    seq, cases = inputs.synthetic_sequence(), inputs.pil_cases()
+    seq, cases = inputs.synthetic_sequence(params), inputs.pil_cases(params)
     inputs.write_inputs(folder, seq, cases, time=False, paint=True)
     p = qemu(pil_elf, folder, timeout)
     if p.returncode != 0:
@@ -107,15 +119,17 @@ def run_example(elf: Path, folder: Path, timeout: float = 60) -> dict:
     return {"exit_status": p.returncode, "stdout": p.stdout.strip()}
 
 
-def build(out: Path, source: Path = DEFAULT_SOURCE, paint: bool = True, example: bool = True) -> dict:
-    """The whole `build` command; returns the "build" section of report.json."""
+def build(out: Path, source: Path, params, paint: bool = True, example: bool = True) -> dict:
+    """The whole `build` command for one params file; returns the "build" section of report.json."""
     require(cross=True, qemu=paint or example)
-    img = build_images(out, source)
+    img = build_images(out, source, params)
     b: Build = img["build"]
     fp = step_footprint(img["example"], b.obj / "pam_ftc.su", b.obj / "pam_ftc.ci")
     rep = {
+        "params": params_summary(params),
         "source": str(source),
-        "flags": compile_commands(),
+        "flags": {**compile_commands(), "example_defines": list(example_defines(params))},
+        "example_compile_command": b.commands["main_example"],
         "controller_object": analysis.object_size(img["controller"]),
         "linked_step": {k: fp[k] for k in ("symbols", "text_bytes", "static_instructions")},
         "stack": {"su_callgraph": fp["stack_su"], "disassembly": fp["stack_disassembly"],
@@ -125,7 +139,7 @@ def build(out: Path, source: Path = DEFAULT_SOURCE, paint: bool = True, example:
                      "pil": analysis.object_size(img["pil"])},
     }
     if paint:
-        rep["stack"]["painted"] = paint_stack(img["pil"], out / "paint")
+        rep["stack"]["painted"] = paint_stack(img["pil"], out / "paint", params)
     if example:
         rep["example_run"] = run_example(img["example"], out / "example_run")
         if rep["example_run"]["exit_status"] != 0:
@@ -135,14 +149,26 @@ def build(out: Path, source: Path = DEFAULT_SOURCE, paint: bool = True, example:
 
 
 def merge_report(out: Path, section: str, data: dict) -> Path:
+    """Put one section into out/report.json (atomically); sections computed for another params
+    file (or unreadable) are dropped, so that a report never mixes two scenarios."""
+    from derivation.report import write_atomic
     path = out / "report.json"
-    report = json.loads(path.read_text()) if path.exists() else {}
+    try:
+        report = json.loads(path.read_text()) if path.exists() else {}
+    except (OSError, ValueError):
+        report = {}
+    sha = data.get("params", {}).get("sha256")
+    report = {k: v for k, v in report.items() if isinstance(v, dict)
+              and v.get("params", {}).get("sha256") == sha}
     report[section] = data
-    path.write_text(json.dumps(report, indent=2) + "\n")
+    write_atomic({path: json.dumps(report, indent=2) + "\n"})
     return path
 
 
 def print_build(rep: dict) -> None:
+    pm = rep["params"]
+    print(f"{pm['scenario']} ({pm['path']}): ts {pm['ts']:g} s, y_d = {pm['reference']['amplitude']:g} "
+          f"cos({pm['reference']['omega']:.4g} t), x(0) = ({pm['initial']['x1']:g}, {pm['initial']['x2']:g})")
     o = rep["controller_object"]
     print(f"controller object {Path(rep['source']).name} (-O2, Cortex-M4F)")
     print(f"  {'text':<44}{o['text']:>8} bytes")

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from . import analysis, inputs
-from .build import build_images, read_keyed, summarize_icount
-from .tools import DEFAULT_SOURCE, ToolError, qemu, qemu_command, require, run
+from .build import build_images, params_summary, read_keyed, summarize_icount
+from .tools import ToolError, qemu, qemu_command, require, run
 
 
 @dataclass
@@ -241,28 +241,37 @@ def tanh_arguments(cases: np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------- the command ----------
 
-def make_inputs(folder: Path, *, n_cases: int = 2000, seed: int = 20261201, reps: int = 50,
-                timed: int | None = None, seq_len: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    seq = inputs.sil_sequence()
-    if seq_len is not None:
-        seq = seq[:seq_len]
-    cases = inputs.pil_cases(n_cases, seed)
+REPS_MAX = 100_000     # SysTick's 24 bits hold 671 M instructions
+
+
+def make_inputs(folder: Path, params, *, n_cases: int = 2000, seed: int = 20261201, reps: int = 50,
+                timed: int | None = None,
+                seq_len: int | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The harness's inputs: the params file's SIL closed loop (its first seq_len steps, at most
+    the harness's SEQ_MAX) and the single-step cases with its gains."""
+    seq, origin = inputs.sil_sequence(params)
+    keep = min(len(seq), inputs.SEQ_MAX, seq_len if seq_len is not None else len(seq))
+    origin["used"] = int(keep)
+    if keep < len(seq) and seq_len is None:
+        origin["note"] = f"the first {keep} of {len(seq)} samples: the harness holds {inputs.SEQ_MAX}"
+    seq = seq[:keep]
+    cases = inputs.pil_cases(params, n_cases, seed)
     inputs.write_inputs(folder, seq, cases, reps=reps, timed=timed)
-    return seq, cases
+    return seq, cases, origin
 
 
-def pil(out: Path, *, source: Path = DEFAULT_SOURCE, n_cases: int = 2000, seed: int = 20261201,
+def pil(out: Path, params, *, source: Path, n_cases: int = 2000, seed: int = 20261201,
         reps: int = 50, timed: int | None = None, seq_len: int | None = None, runs: int = 1,
         timeout: float = 300, trace_steps: int = 4) -> dict:
     """Build both harnesses, run them on the same inputs, compare; the "pil" report section."""
-    if not 1 <= reps <= 100_000:
-        raise ValueError("reps must be in 1..100000 (SysTick's 24 bits hold 671 M instructions)")
+    if not 1 <= reps <= REPS_MAX:
+        raise ValueError(f"reps must be in 1..{REPS_MAX} (SysTick's 24 bits hold 671 M instructions)")
     require(cross=True, qemu=True, native=True)
-    img = build_images(out, source)
+    img = build_images(out, source, params)
     exe = img["build"].native_pil()
     folder = out / "pil"
-    seq, cases = make_inputs(folder / "inputs", n_cases=n_cases, seed=seed, reps=reps,
-                             timed=timed, seq_len=seq_len)
+    seq, cases, origin = make_inputs(folder / "inputs", params, n_cases=n_cases, seed=seed,
+                                     reps=reps, timed=timed, seq_len=seq_len)
 
     m4_runs = []
     for i in range(runs):
@@ -275,7 +284,9 @@ def pil(out: Path, *, source: Path = DEFAULT_SOURCE, n_cases: int = 2000, seed: 
 
     complete = len(m4.seq) == len(seq) and len(m4.cases) == len(cases)
     rep = {
+        "params": params_summary(params),
         "source": str(source),
+        "sequence_origin": origin,
         "steps": {"sequence": len(seq), "cases": len(cases), "total": len(seq) + len(cases),
                   "m4_sequence_outputs": int(len(m4.seq)), "m4_case_outputs": int(len(m4.cases)),
                   "x86_sequence_outputs": int(len(x86.seq)), "x86_case_outputs": int(len(x86.cases))},
@@ -318,7 +329,10 @@ def pil(out: Path, *, source: Path = DEFAULT_SOURCE, n_cases: int = 2000, seed: 
 
 
 def print_pil(rep: dict) -> None:
-    st = rep["steps"]
+    st, pm, o = rep["steps"], rep["params"], rep["sequence_origin"]
+    print(f"{pm['scenario']} ({pm['path']}): SIL run of {pm['horizon']:g} s at ts {pm['ts']:g} s, "
+          f"{o['samples']} of {o['planned']} samples" + (f" ({o['stopped']})" if o["stopped"] else "")
+          + f", {o['used']} used")
     print(f"PIL: {st['sequence']} closed-loop steps + {st['cases']} single-step cases; outputs: "
           f"M4 {st['m4_sequence_outputs']}+{st['m4_case_outputs']}, "
           f"x86 {st['x86_sequence_outputs']}+{st['x86_case_outputs']}")

@@ -4,11 +4,12 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 SRC = Path(__file__).resolve().parent / "cortex-m4"
+# the committed reference's (params/paper.toml) controller and output folder
 DEFAULT_SOURCE = ROOT / "generated" / "c_f32" / "pam_ftc.c"
 DEFAULT_OUT = ROOT / "build" / "firmware"
 
@@ -56,6 +57,43 @@ class ToolError(Exception):
     """A tool ran and failed (compile error, QEMU crash, ...)."""
 
 
+def source_for(params) -> Path:
+    """The single-precision controller generated from exactly this params file (generated/c_f32
+    for the reference, build/<stem>/c_f32 for any other file)."""
+    from codegen.emit import tree_for
+    return tree_for(params) / "c_f32" / "pam_ftc.c"
+
+
+def out_for(params) -> Path:
+    """The default output folder: build/firmware for the reference, build/<stem>/firmware otherwise."""
+    from derivation.cli import default_out
+    return default_out(params, DEFAULT_OUT, "firmware")
+
+
+def c_float(x: float) -> str:
+    """A float literal that reads back as float(x) rounded to single precision."""
+    return f"{float(x)!r}f"
+
+
+def example_defines(params) -> tuple[str, ...]:
+    """The scenario of main_example.c, from the params file: the reference y_d = A cos(omega t),
+    the stub joint's start and the sample period (checked there against pam_ftc_gains_default)."""
+    values = {"PAM_EXAMPLE_YD_AMPLITUDE": params.reference.amplitude,
+              "PAM_EXAMPLE_YD_OMEGA": params.reference.omega,
+              "PAM_EXAMPLE_X1_0": params.initial.x1, "PAM_EXAMPLE_X2_0": params.initial.x2,
+              "PAM_EXAMPLE_TS": params.simulation.ts}
+    return tuple(f"-D{k}={c_float(v)}" for k, v in values.items()) + (f"-DEXAMPLE_SAMPLES={example_samples(params)}u",)
+
+
+EXAMPLE_SAMPLES_MAX, EXAMPLE_SECONDS = 500, 5.0
+
+
+def example_samples(params) -> int:
+    """Samples the example runs on the emulator (in real time): at most 500, and at most about
+    EXAMPLE_SECONDS of wall time for a long sample period."""
+    return max(1, min(EXAMPLE_SAMPLES_MAX, int(EXAMPLE_SECONDS / params.simulation.ts)))
+
+
 def _newlib_present() -> bool:
     try:
         out = subprocess.run(["arm-none-eabi-gcc", *CPU_FLAGS, "-print-file-name=librdimon_nano.a"],
@@ -94,6 +132,7 @@ class Build:
     """Compiled objects and linked images of one build directory."""
     out: Path
     source: Path                 # the controller's .c (its header beside it)
+    commands: dict = field(default_factory=dict)   # object name -> its compile command
 
     @property
     def obj(self) -> Path:
@@ -104,8 +143,10 @@ class Build:
         self.obj.mkdir(parents=True, exist_ok=True)
         o = self.obj / ((name or src.stem) + ".o")
         # -fstack-usage / -fcallgraph-info name their .su / .ci after the object (-o), in obj/.
-        run(["arm-none-eabi-gcc", *CPU_FLAGS, *OPT_FLAGS, *flags, f"-I{self.source.parent}",
-             f"-I{SRC}", "-c", src, "-o", o], cwd=self.obj)
+        cmd = ["arm-none-eabi-gcc", *CPU_FLAGS, *OPT_FLAGS, *flags, f"-I{self.source.parent}",
+               f"-I{SRC}", "-c", src, "-o", o]
+        self.commands[o.stem] = " ".join(map(str, cmd))
+        run(cmd, cwd=self.obj)
         return o
 
     def controller(self) -> Path:

@@ -141,3 +141,67 @@ def test_m4_section_reads_any_instruction_keys(tmp_path):
     assert m4["present"] is True
     assert m4["instruction_counts"] == {"pil.icount": {"median": 379.5, "n": 3}}
     assert m4["summary"]["median"] == 379.5
+
+
+# ---------------------------------------------------------------- another params file ----------
+
+def _scenario_text() -> str:
+    from conftest import mutate_params
+    text = None
+    for section, key, literal in (("simulation", "ts", "0.002"), ("simulation", "horizon", "2.0"),
+                                  ("reference", "amplitude", "0.4"), ("reference", "omega_over_pi", "0.3"),
+                                  ("initial", "x1", "0.3"), ("scenario", "paper_section5", "false"),
+                                  ("scenario", "name", '"bench test joint"')):
+        text = mutate_params(section, key, literal, text)
+    return text
+
+
+@pytest.fixture(scope="module")
+def scenario_run(tmp_path_factory):
+    """python -m bench --quick --params <a /tmp copy at 500 Hz>, default --out: build/<stem>/bench.json."""
+    import os
+    from conftest import ROOT
+    stem = f"bench_scenario_{os.getpid()}"
+    path = tmp_path_factory.mktemp("bench_params") / f"{stem}.toml"
+    path.write_text(_scenario_text())
+    home = ROOT / "build" / stem
+    shutil.rmtree(home, ignore_errors=True)
+    p = run_module("bench", "--quick", "--params", str(path), "--sections", "step,closed_loop")
+    out = home / "bench.json"
+    result = _strict_json(out.read_text()) if out.exists() else None
+    yield p, path, result
+    shutil.rmtree(home, ignore_errors=True)
+
+
+def test_bench_follows_the_params_file(scenario_run):
+    p, path, result = scenario_run
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    assert result is not None, "bench.json not written under build/<stem>/"
+    i = result["inputs"]
+    assert i["params"] == str(path) and i["ts"] == 0.002 and i["rate"] == "500 Hz"
+    assert i["generated"]["c"].endswith(f"{path.stem}/c") and not i["generated"]["c"].startswith("generated")
+    loop = result["closed_loop"]
+    assert loop["ts"] == 0.002 and loop["horizon"] == 2.0
+    assert all(r["steps"] == 1000 for r in loop["runs"].values())
+    assert "500 Hz grid" in loop["accuracy"]["note"] and "1 kHz" not in json.dumps(result)
+    assert result["step"]["records"]["n"] == 1000 and str(path) in result["step"]["records"]["source"]
+    assert result["step"]["agreement_all_ok"] is True
+    # the texts follow the file: its name, rate and horizon, never the paper's
+    assert "bench test joint (2 s at 500 Hz)" in p.stdout
+    assert "Closed loop, bench test joint: 2 s at 500 Hz" in p.stdout
+    assert "Section 5" not in p.stdout and "1 kHz" not in p.stdout
+    # the M4 section looks for the same file's firmware report, not build/firmware's
+    assert result["m4"]["present"] is False and path.stem in result["m4"]["path"]
+
+
+def test_bench_refuses_bad_input(tmp_path):
+    from conftest import ROOT, mutate_params
+    bad = tmp_path / "bench_bad_params.toml"
+    bad.write_text(mutate_params("simulation", "ts", "0.0"))
+    for args in (("--params", str(bad)), ("--out", str(tmp_path)), ("--calls", "0"),
+                 ("--repeats", "-3"), ("--sections", "nothing")):
+        p = run_module("bench", "--quick", *args)
+        assert p.returncode == 2, (args, p.stdout, p.stderr)
+        assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr
+    assert not (ROOT / "build" / "bench_bad_params").exists()
+    assert list(tmp_path.iterdir()) == [bad]

@@ -7,6 +7,7 @@ apt); skipped with the install command if they are missing. About 25 s.
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -15,13 +16,13 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, mutate_params
 
 if str(ROOT) not in sys.path:      # firmware/ is not (yet) in pyproject's package list
     sys.path.insert(0, str(ROOT))
 
 from firmware import MissingTool  # noqa: E402
-from firmware.tools import SRC, Build, DEFAULT_SOURCE, qemu, require  # noqa: E402
+from firmware.tools import SRC, Build, DEFAULT_SOURCE, ToolError, qemu, require  # noqa: E402
 
 try:
     require(cross=True, qemu=True, native=True)
@@ -93,9 +94,14 @@ def test_example_firmware_builds_and_runs(built):
 
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not installed")
 def test_cmake_toolchain_builds_the_example(tmp_path):
+    """The example needs its scenario as -D macros (here the reference's, through CFLAGS, which
+    CMake puts before the toolchain file's flags)."""
+    from derivation.params import load_params
+    from firmware.tools import example_defines
+    env = dict(os.environ, CFLAGS=" ".join(example_defines(load_params())))
     cfg = subprocess.run(["cmake", "-S", str(SRC), "-B", str(tmp_path),
                           f"-DCMAKE_TOOLCHAIN_FILE={SRC / 'toolchain-arm-none-eabi.cmake'}"],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=120, env=env)
     assert cfg.returncode == 0, cfg.stdout + cfg.stderr
     bld = subprocess.run(["cmake", "--build", str(tmp_path), "--target", "example"],
                          capture_output=True, text=True, timeout=300)
@@ -224,3 +230,162 @@ def test_compare_counts_ulps():
     assert c["rc_mismatches"] == 1 and not c["bit_identical"]
     assert c["first_differing_row"] == 0 and c["differing_rows"] == 4
     assert compare(a, a)["bit_identical"]
+
+
+# ---------------------------------------------------------------- another params file ----------
+
+# A scenario unlike the paper's Section 5 in every number the firmware uses.
+SCENARIO = {("simulation", "ts"): "0.002", ("simulation", "horizon"): "2.0",
+            ("reference", "amplitude"): "0.4", ("reference", "omega_over_pi"): "0.3",
+            ("initial", "x1"): "0.3", ("scenario", "paper_section5"): "false",
+            ("scenario", "name"): '"firmware test joint"'}
+SMALL_PIL = ("--cases", "200", "--seq-len", "2000", "--reps", "5")
+
+
+def scenario_text() -> str:
+    text = None
+    for (section, key), literal in SCENARIO.items():
+        text = mutate_params(section, key, literal, text)
+    return text
+
+
+@pytest.fixture(scope="module")
+def scenario(tmp_path_factory):
+    """build and pil (small) of a /tmp params file with the default --out: build/<stem>/firmware."""
+    stem = f"fw_scenario_{os.getpid()}"
+    path = tmp_path_factory.mktemp("fw_params") / f"{stem}.toml"
+    path.write_text(scenario_text())
+    home = ROOT / "build" / stem
+    shutil.rmtree(home, ignore_errors=True)
+    b = firmware_cli("build", "--params", str(path))
+    p = firmware_cli("pil", "--params", str(path), *SMALL_PIL)
+    out = home / "firmware"
+    report = json.loads((out / "report.json").read_text()) if (out / "report.json").exists() else None
+    yield path, out, b, p, report
+    shutil.rmtree(home, ignore_errors=True)
+
+
+def test_scenario_reports_under_build_stem(scenario):
+    path, out, b, p, report = scenario
+    assert b.returncode == 0, b.stdout + b.stderr
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert report is not None and {"build", "pil"} <= set(report), report and list(report)
+    for part in ("build", "pil"):
+        pm = report[part]["params"]
+        assert pm["path"] == str(path) and pm["ts"] == 0.002 and pm["scenario"] == "firmware test joint"
+        # the controller generated from that file, not generated/c_f32
+        assert report[part]["source"] == str(out.parent / "c_f32" / "pam_ftc.c")
+    assert "firmware test joint" in b.stdout and "ts 0.002 s" in b.stdout
+
+
+def test_scenario_pil_runs_the_files_loop_bit_identically(scenario):
+    _, out, _, p, report = scenario
+    r = report["pil"]
+    assert r["bit_identical"] and r["rc_identical"] and r["complete"], r["steps"]
+    # horizon/ts = 1000 samples of the file's SIL run (fewer than --seq-len), 200 random cases
+    assert r["steps"]["sequence"] == 1000 and r["sequence_origin"]["samples"] == 1000
+    from firmware.inputs import fixed_cases
+    assert r["steps"]["cases"] == 200 + fixed_cases()
+    assert r["instructions"]["reps"] == 5
+    seq = np.fromfile(out / "pil" / "inputs" / "pil_seq.bin", dtype="<f4").reshape(-1, 5)
+    w = 0.3 * math.pi
+    np.testing.assert_array_equal(seq[0], np.float32([0.3, 0.0, 0.4, 0.0, -0.4 * w * w]))
+    cases = np.fromfile(out / "pil" / "inputs" / "pil_cases.bin", dtype="<f4").reshape(-1, 20)
+    # the first hand-made case carries the file's gains and ts (after 200 random + 4000 tanh-range)
+    np.testing.assert_array_equal(cases[4200, 12:], np.float32([2, 10, 5, 5, 2, 2, 0.1, 0.002]))
+
+
+def test_scenario_example_gets_the_files_numbers(scenario):
+    _, _, _, _, report = scenario
+    b = report["build"]
+    cmd = b["example_compile_command"]
+    for macro in ("-DPAM_EXAMPLE_YD_AMPLITUDE=0.4f", f"-DPAM_EXAMPLE_YD_OMEGA={0.3 * math.pi!r}f",
+                  "-DPAM_EXAMPLE_X1_0=0.3f", "-DPAM_EXAMPLE_X2_0=0.0f", "-DPAM_EXAMPLE_TS=0.002f"):
+        assert macro in cmd, cmd
+    assert b["example_run"]["exit_status"] == 0
+    assert "500 samples, 0 controller errors" in b["example_run"]["stdout"]
+    assert 0 < b["stack"]["painted"]["bytes"] <= b["stack"]["disassembly"]["bytes"]
+
+
+def test_example_refuses_to_build_without_the_scenario(tmp_path):
+    from firmware.tools import HARNESS_FLAGS
+    b = Build(tmp_path, DEFAULT_SOURCE)
+    with pytest.raises(ToolError, match="PAM_EXAMPLE_YD_AMPLITUDE"):
+        b.cc(SRC / "main_example.c", HARNESS_FLAGS)
+
+
+def test_example_exits_1_when_ts_is_not_the_controllers(tmp_path):
+    """The -D sample period of another file than the controller's: the example stops at once."""
+    from derivation.params import load_params
+    from firmware.tools import HARNESS_FLAGS, example_defines
+    defs = tuple(d if not d.startswith("-DPAM_EXAMPLE_TS=") else "-DPAM_EXAMPLE_TS=0.004f"
+                 for d in example_defines(load_params()))
+    b = Build(tmp_path, DEFAULT_SOURCE)
+    elf = b.link("example", [b.startup(), b.cc(SRC / "main_example.c", HARNESS_FLAGS + defs), b.controller()])
+    r = qemu(elf, tmp_path, timeout=60, icount=False)
+    assert r.returncode == 1 and "not the same params file" in r.stdout, r.stdout + r.stderr
+
+
+def test_stack_probe_and_cases_follow_the_file(tmp_path):
+    from derivation.params import load_params
+    from firmware import inputs
+    path = tmp_path / "probe.toml"
+    path.write_text(scenario_text())
+    params, paper = load_params(path), load_params()
+    seq = inputs.synthetic_sequence(params)
+    w = 0.3 * math.pi
+    np.testing.assert_allclose(seq[0], [0.3, 0.0, 0.4, 0.0, -0.4 * w * w], rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(seq[1, 2], 0.4 * math.cos(w * 0.002), rtol=1e-6)   # sampled every ts
+    assert not np.array_equal(seq, inputs.synthetic_sequence(paper))
+    hand = inputs.special_cases(inputs.file_gains(params))
+    assert np.all(hand[0, 12:] == np.float32(inputs.file_gains(params)))
+    assert len(inputs.pil_cases(params, 10)) == 10 + inputs.fixed_cases()
+
+
+def test_out_option_is_honoured(scenario, tmp_path):
+    path = scenario[0]
+    out = tmp_path / "fw"
+    p = firmware_cli("build", "--params", str(path), "--out", str(out), "--no-paint", "--no-run-example")
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert json.loads((out / "report.json").read_text())["build"]["params"]["ts"] == 0.002
+
+
+def test_bad_params_exit_2_and_nothing_written(tmp_path):
+    stem = f"fw_bad_{os.getpid()}"
+    bad = tmp_path / f"{stem}.toml"
+    bad.write_text(mutate_params("simulation", "ts", "-0.001"))
+    for cmd in ("build", "pil"):
+        p = firmware_cli(cmd, "--params", str(bad))
+        assert p.returncode == 2, p.stdout + p.stderr
+        lines = p.stderr.strip().splitlines()
+        assert len(lines) == 1 and "simulation.ts" in lines[0] and len(lines[0]) <= 300, p.stderr
+        assert "Traceback" not in p.stderr
+    assert not (ROOT / "build" / stem).exists()
+    p = firmware_cli("build", "--params", str(bad), "--out", str(tmp_path / "out"))
+    assert p.returncode == 2 and not (tmp_path / "out").exists()
+
+
+def test_out_naming_a_file_exits_2(tmp_path):
+    f = tmp_path / "report.json"
+    f.write_text("{}")
+    for cmd in ("build", "pil"):
+        p = firmware_cli(cmd, "--out", str(f))
+        assert p.returncode == 2 and "is a file" in p.stderr, p.stdout + p.stderr
+    assert f.read_text() == "{}"
+
+
+@pytest.mark.parametrize("option", [("--cases", "0"), ("--cases", "5000"), ("--seq-len", "40000"),
+                                    ("--seq-len", "0"), ("--reps", "0"), ("--reps", "1000000"),
+                                    ("--timed", "0"), ("--runs", "0"), ("--timeout", "0"),
+                                    ("--timeout", "nan"), ("--seed", "-1")])
+def test_pil_option_out_of_range_exits_2(tmp_path, option):
+    p = firmware_cli("pil", *option, "--out", str(tmp_path / "out"))
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert option[0] in p.stderr and "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_help_documents_params_and_exit_codes():
+    for cmd in ("build", "pil"):
+        p = firmware_cli(cmd, "--help")
+        assert p.returncode == 0 and "--params" in p.stdout and "exit status" in p.stdout

@@ -12,6 +12,13 @@
  * keep pam_ftc_step's worst-case execution time (python -m firmware pil reports it in
  * instructions) well inside the period.
  *
+ * The scenario -- the reference y_d = A cos(omega t), the stub joint's start and the sample period --
+ * comes from the params file through the build (python -m firmware build passes -D
+ * PAM_EXAMPLE_YD_AMPLITUDE, PAM_EXAMPLE_YD_OMEGA [rad/s], PAM_EXAMPLE_X1_0 [rad],
+ * PAM_EXAMPLE_X2_0 [rad/s] and PAM_EXAMPLE_TS [s], each a float literal); none is written here.
+ * PAM_EXAMPLE_TS must equal the ts that pam_ftc_gains_default() holds, i.e. the controller must
+ * have been generated from the same params file.
+ *
  * Error handling follows the contract in pam_ftc.h: on any error code the controller has already
  * written the safe command v = 0 (except PAM_FTC_ERR_ARG, which writes nothing) and left the
  * estimates untouched, so the loop applies out.v in every case and only decides what to do next.
@@ -22,6 +29,11 @@
 
 #include "pam_ftc.h"
 
+#if !defined(PAM_EXAMPLE_YD_AMPLITUDE) || !defined(PAM_EXAMPLE_YD_OMEGA) || \
+    !defined(PAM_EXAMPLE_X1_0) || !defined(PAM_EXAMPLE_X2_0) || !defined(PAM_EXAMPLE_TS)
+#error "define PAM_EXAMPLE_YD_AMPLITUDE, _YD_OMEGA, _X1_0, _X2_0 and _TS from the params file (python -m firmware build does)"
+#endif
+
 #define CORE_CLOCK_HZ 25000000u   /* the AN386's CPU clock (QEMU models 25 MHz) */
 
 #define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
@@ -30,11 +42,11 @@
 #define SYST_COUNTFLAG (1u << 16)
 
 #ifndef EXAMPLE_SAMPLES
-#define EXAMPLE_SAMPLES 500u      /* on the emulator: run 0.5 s, then exit; 0 = run forever */
+#define EXAMPLE_SAMPLES 500u      /* on the emulator: run this many samples, then exit; 0 = run forever
+                                     (python -m firmware build passes fewer for a long sample period) */
 #endif
 #define MAX_CONSECUTIVE_FAULTS 10u
 #define V_LIMIT 10.0f             /* [V] actuator saturation (application-specific) */
-#define PI_F 3.14159265f
 
 typedef struct {
     float x1, x2;                 /* [rad], [rad/s] */
@@ -42,7 +54,8 @@ typedef struct {
 
 /* ---- stubs: replace with the board's drivers ------------------------------------------- */
 
-static float plant_x1 = 3.0f, plant_x2 = 0.0f;   /* the stub's joint: a damped double integrator */
+/* the stub's joint: a damped double integrator, started where the params file starts the joint */
+static float plant_x1 = (PAM_EXAMPLE_X1_0), plant_x2 = (PAM_EXAMPLE_X2_0);
 
 static int sensor_read(joint_measurement *m)
 {
@@ -67,8 +80,11 @@ static void actuator_safe(void)
 
 static void sample_timer_start(float ts)
 {
+    /* SysTick's reload is 24 bits: a period beyond 2^24 clocks is cut to that (0.67 s here) */
+    const float ticks = (float)CORE_CLOCK_HZ * ts + 0.5f;
+    const uint32_t reload = ticks < 2.0f ? 1u : ticks >= 16777216.0f ? 0x00FFFFFFu : (uint32_t)ticks - 1u;
     SYST_CSR = 0u;
-    SYST_RVR = (uint32_t)((float)CORE_CLOCK_HZ * ts + 0.5f) - 1u;
+    SYST_RVR = reload;
     SYST_CVR = 0u;
     SYST_CSR = (1u << 2) | 1u;    /* processor clock, enable, no interrupt */
 }
@@ -92,6 +108,13 @@ int main(void)
     int rc;
 
     pam_ftc_gains_default(&gains);        /* the params file's gains, incl. ts = sample period */
+    if (gains.ts != (PAM_EXAMPLE_TS)) {
+        /* the controller was generated from another params file than this build's scenario */
+        actuator_safe();
+        printf("pam_ftc_gains_default: ts = %d us, the build's sample period %d us: not the same params file\n",
+               (int)(1e6f * gains.ts), (int)(1e6f * (PAM_EXAMPLE_TS)));
+        return 1;
+    }
     rc = pam_ftc_init(&state, &gains);    /* p_hat(0), G_hat(0) */
     if (rc != PAM_FTC_OK) {
         /* PAM_FTC_ERR_GAINS: a configuration error, not a run-time event: never start. */
@@ -103,7 +126,8 @@ int main(void)
 
     for (k = 0u; EXAMPLE_SAMPLES == 0u || k < EXAMPLE_SAMPLES; ++k) {
         const float t = (float)k * gains.ts;
-        const float w = 0.4f * PI_F;
+        const float a = (PAM_EXAMPLE_YD_AMPLITUDE);
+        const float w = (PAM_EXAMPLE_YD_OMEGA);
         sample_timer_wait();
 
         if (!sensor_read(&m)) {
@@ -111,9 +135,9 @@ int main(void)
         }
         in.x1 = m.x1;
         in.x2 = m.x2;
-        in.yd = cosf(w * t);              /* y_d = cos(0.4 pi t) and its derivatives */
-        in.yd_dot = -w * sinf(w * t);
-        in.yd_ddot = -w * w * cosf(w * t);
+        in.yd = a * cosf(w * t);          /* y_d = A cos(omega t) and its derivatives */
+        in.yd_dot = -a * w * sinf(w * t);
+        in.yd_ddot = -a * w * w * cosf(w * t);
 
         rc = pam_ftc_step(&state, &gains, &in, &out);
         switch (rc) {
