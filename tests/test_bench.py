@@ -12,8 +12,12 @@ import pytest
 
 from conftest import run_module
 
-pytestmark = pytest.mark.skipif(not (shutil.which("valgrind") and shutil.which("gcc")),
-                                reason="the benchmark needs gcc and valgrind")
+
+
+@pytest.fixture(autouse=True)
+def _tools_present():
+    """The benchmark needs gcc and valgrind (make test installs them): a missing one fails, never skips."""
+    assert shutil.which("valgrind") and shutil.which("gcc"), "the benchmark needs gcc and valgrind"
 
 STEP_VARIANTS = {"gen_double", "gen_double_core", "gen_single", "gen_single_core", "baseline_double",
                  "baseline_double_noval", "baseline_single", "baseline_single_noval", "baseline_single_libm",
@@ -95,7 +99,7 @@ def test_callgrind_is_deterministic(runs):
     full, again, _ = runs
     if (again["inputs"]["generated_sha256"] != full["inputs"]["generated_sha256"]
             or full["inputs"]["generated_changed_during_run"] or again["inputs"]["generated_changed_during_run"]):
-        pytest.skip("generated/ was regenerated between or during the two runs: different code, different counts")
+        pytest.fail("generated/ was regenerated between or during the two runs: different code, different counts")
     assert again["step"]["records"]["sha256"] == full["step"]["records"]["sha256"]
     assert again["closed_loop"] is None and again["tools"] is None
     for name, v in full["step"]["variants"].items():

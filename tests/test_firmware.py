@@ -1,8 +1,8 @@
 """The Cortex-M4F target (firmware/): cross build, sizes and stack, and processor-in-the-loop on
 QEMU's mps2-an386 against the same harness built for x86-64.
 
-Needs gcc-arm-none-eabi, libnewlib-arm-none-eabi, qemu-system-arm and gcc (CI installs them with
-apt); skipped with the install command if they are missing. About 25 s.
+Needs gcc-arm-none-eabi, libnewlib-arm-none-eabi, qemu-system-arm and gcc (`make test` installs them
+with apt); every test fails, with the install command, if one is missing. About 25 s.
 """
 from __future__ import annotations
 
@@ -30,7 +30,11 @@ try:
 except MissingTool as e:
     MISSING = str(e)
 
-pytestmark = pytest.mark.skipif(MISSING is not None, reason=f"firmware tools: {MISSING}")
+
+@pytest.fixture(autouse=True)
+def _tools_present():
+    """A missing tool fails loudly (make test installs them): never a silent skip."""
+    assert MISSING is None, f"firmware tools: {MISSING}"
 
 
 def firmware_cli(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
@@ -92,7 +96,6 @@ def test_example_firmware_builds_and_runs(built):
     assert "500 samples, 0 controller errors" in report["build"]["example_run"]["stdout"]
 
 
-@pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not installed")
 def test_cmake_toolchain_builds_the_example(tmp_path):
     """The example needs its scenario as -D macros (here the reference's, through CFLAGS, which
     CMake puts before the toolchain file's flags)."""

@@ -2,7 +2,11 @@
 # with the generated controller's own CMake library (generated/c_f32). Configure with the toolchain
 # file beside this one:
 #   cmake -S firmware/cortex-m4 -B build/firmware/cmake \
-#         -DCMAKE_TOOLCHAIN_FILE=firmware/cortex-m4/toolchain-arm-none-eabi.cmake
+#         -DCMAKE_TOOLCHAIN_FILE=firmware/cortex-m4/toolchain-arm-none-eabi.cmake \
+#         -DPAM_EXAMPLE_YD_AMPLITUDE=... -DPAM_EXAMPLE_YD_OMEGA=... -DPAM_EXAMPLE_X1_0=... \
+#         -DPAM_EXAMPLE_X2_0=... -DPAM_EXAMPLE_TS=...
+# with the params file's reference amplitude [rad] and omega [rad/s], x1(0) [rad], x2(0) [rad/s]
+# and ts [s]: the values python -m firmware build records in its report (or give them in CFLAGS).
 #   cmake --build build/firmware/cmake
 #   qemu-system-arm -M mps2-an386 -cpu cortex-m4 -semihosting-config enable=on,target=native \
 #       -nographic -monitor none -serial none -kernel build/firmware/cmake/example.elf
@@ -23,6 +27,14 @@ foreach(image example pil)
     set(main pil_main.c)
   endif()
   add_executable(${image} startup.c ${main})
+  if(image STREQUAL "example")
+    foreach(v YD_AMPLITUDE YD_OMEGA X1_0 X2_0 TS)
+      set(PAM_EXAMPLE_${v} "" CACHE STRING "example firmware: ${v} from the params file")
+      if(NOT PAM_EXAMPLE_${v} STREQUAL "")
+        target_compile_definitions(example PRIVATE PAM_EXAMPLE_${v}=${PAM_EXAMPLE_${v}}f)
+      endif()
+    endforeach()
+  endif()
   set_target_properties(${image} PROPERTIES SUFFIX ".elf" C_STANDARD 99 C_EXTENSIONS OFF)
   target_compile_options(${image} PRIVATE -Wall -Wextra -fno-math-errno)
   target_link_libraries(${image} PRIVATE pam_ftc m)
