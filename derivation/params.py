@@ -21,7 +21,7 @@ MESSAGE_MAX = 300      # characters of a refusal: the key path, the value as TOM
 MAGNITUDE = 1e12       # |x| of every non-zero number lies in [1/MAGNITUDE, MAGNITUDE]: beyond, derived values overflow
 FLOAT32_MAX = 3.4028234663852886e38
 FLOAT32_MIN_NORMAL = 1.1754943508222875e-38
-SAMPLES_MAX = 10_000_000     # horizon/ts of one closed loop (memory of the recorded run)
+SAMPLES_MAX = 1_000_000      # horizon/ts of one closed loop: the continuous-law run keeps 10 grid points per sample
 SCENARIOS_MAX = 1_000_000    # campaign scenarios
 SEED_MAX = 2**64 - 1
 

@@ -1,129 +1,241 @@
-"""`python -m simulation` (= make simulate): Section 5 reproduced, Theorem 1 checked along the runs.
+"""`python -m simulation` (= make simulate): the params file's scenario in closed loop, Theorem 1 along it.
 
-Runs the paper's scenario for both plants (linear (7), nonlinear (1)-(4)) and both regressors
+Runs the file's scenario for both plants (linear (7), nonlinear (1)-(4)) and both regressors
 (paper, reference), each with the continuous-time law integrated with the plant and with the
-generated C controller sampled at 1/ts; writes build/figures/ (Figures 2-6, faults, estimates;
-PNG and SVG), build/summary.json and build/summary.md, and prints the table.
+generated C controller sampled at 1/ts, and the single-precision C against the double one; writes
+<out>/figures/ (Figures 2-6, faults, estimates; PNG and SVG), <out>/summary.json and
+<out>/summary.md, and prints the table. <out> is build/ for params/paper.toml and build/<stem>/
+for any other file. A closed loop that diverges stops there and is reported, never an error.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
-from derivation.params import DEFAULT_PARAMS, ParamsError, load_params
+from derivation.cli import EXIT_OK, UsageError, check_out, default_out, guarded, load_checked
+from derivation.params import DEFAULT_PARAMS, SAMPLES_MAX
 from derivation.report import write_atomic
-from derivation.scenario import ControlDirectionError
 
 from .continuous import run_continuous
-from .figures import section5_figures
-from .metrics import BAND, single_settled_s, summarize
+from .figures import section5_figures, staged
+from .metrics import BAND_FRACTION, default_band, rate_label, single_vs_double, summarize
 from .sil import run_sil
 
 ROOT = Path(__file__).resolve().parent.parent
-# Float C vs double C in the loop: x1 within 1e-3 rad over the whole run; every signal within 1e-4
-# (rad, rad/s, V) once a difference of the run's tolerance from the 1 kHz loop's chaotic chattering
-# transient has contracted to the late one (metrics.single_settled_s: ln(10)/lambda_s after it).
-SINGLE_TOLERANCE = {"x1_run": 1e-3, "after": 1e-4}
+TOOL = "python -m simulation"
+EXIT_FINDING = 3   # --strict: a closed loop stopped early or does not end inside the band
+EPILOG = """exit status:
+  0    every run completed (findings such as a diverging closed loop included: summary.md/json list them)
+  1    an internal failure
+  2    a bad params file or option (one line on stderr; nothing written)
+  3    with --strict only: some closed loop stopped early (diverged) or does not end inside --band
+  130  interrupted (the outputs are either the old ones or the new ones)"""
+VARIANTS = [(plant, reg) for plant in ("linear", "nonlinear") for reg in ("paper", "reference")]
 
 
-def _f(x: float, fmt: str = ".4g") -> str:
-    return "inf" if x == float("inf") else format(x, fmt)
+def _f(x, fmt: str = ".4g") -> str:
+    return "n/a" if x is None else "inf" if x == float("inf") else format(x, fmt)
+
+
+def json_safe(obj, path: str = "", notes: list | None = None):
+    """The summary with every non-finite number replaced by null and its path noted in ``notes``."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        notes.append(f"{path} = {obj!r}: not a finite number (the run overflowed)")
+        return None
+    if isinstance(obj, dict):
+        return {k: json_safe(v, f"{path}.{k}" if path else k, notes) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v, f"{path}[{i}]", notes) for i, v in enumerate(obj)]
+    return obj
+
+
+def _stops(summary: dict) -> list[str]:
+    out = [f"{r['plant']}/{r['regressor']} {kind} stopped at t = {r[kind]['stopped']['t']:.4g} s "
+           f"({r[kind]['stopped']['reason']})"
+           for r in summary["runs"] for kind in ("continuous", "sampled") if r[kind]["stopped"]]
+    single = summary["single_precision"]
+    if single["stopped"]:
+        out.append(f"single-precision C ({summary['figures_variant']}) stopped at t = {single['stopped']['t']:.4g} s "
+                   f"({single['stopped']['reason']})")
+    return out
+
+
+def _single_sentence(summary: dict, chattered: bool) -> str:
+    s, tol = summary["single_vs_double"], summary["single_vs_double"]["tolerance"]
+    if not s["samples"]:
+        return f"Single-precision C vs double C in the loop ({summary['figures_variant']}): no common samples: OUTSIDE."
+    plural = "s" if s["samples"] != 1 else ""
+    text = (f"Single-precision C vs double C in the loop ({summary['figures_variant']}, "
+            f"{s['samples']} sample{plural}): max "
+            f"|dx1| over the run {_f(s['x1_run'], '.3g')} rad (tolerance {_f(tol['x1_run'], '.3g')} rad = "
+            f"{s['rel_run']:g} of the run's max |x1|); ")
+    if s["after"] is None:
+        text += (f"the run ends before t = {s['settled_s']:.3g} s, when that difference would have contracted "
+                 f"{s['contraction']:g}-fold, so only that bound is checked")
+    else:
+        text += (f"for t >= {s['settled_s']:.3g} s max |d| "
+                 + ", ".join(f"{k} {_f(v, '.2g')} (tolerance {_f(tol['after'][k], '.2g')})"
+                             for k, v in s["after"].items())
+                 + f", each {s['rel_run'] / s['contraction']:g} of that signal's max over the run")
+    if not s["completed"]:
+        text += "; a run that stopped early is not within any tolerance"
+    text += ": " + ("within" if s["within_tolerance"] else "OUTSIDE") + ". "
+    text += (f"{'During the chattering transient' if chattered else 'Over the run'} single and double v differ by up "
+             f"to {_f(s['v_run'], '.3g')} V at single samples.")
+    return text
+
+
+def _chattering_sentence(rows: list[dict]) -> str:
+    ch = [r["sampled"]["chattering"] for r in rows]
+    cont = ", ".join(str(r["continuous"]["chattering"]["alternations"]) for r in rows)
+    jump = ch[0]["jump_v"]
+    if not any(c["alternations"] for c in ch):
+        return (f"No chattering: in no run does v of the sampled loop alternate in sign on consecutive samples with "
+                f"jumps > {jump:g} V (the continuous law on the same grid: {cont} such samples).")
+    return (f"Chattering of the sampled loop (v alternating in sign on consecutive samples, jumps > {jump:g} V): "
+            + "; ".join(f"{r['plant']}/{r['regressor']}: "
+                        + (f"{c['alternations']} samples in [{c['from_s']:.3f}, {c['until_s']:.3f}] s"
+                           if c["alternations"] else "none") for r, c in zip(rows, ch))
+            + f". The continuous law on the same grid: {cont} such samples.")
 
 
 def markdown(summary: dict) -> str:
     rows = summary["runs"]
+    stops = _stops(summary)
+    where = (f"t in [{summary['horizon'] / 2:g}, {summary['horizon']:g}] s" if not stops
+             else "the second half of each run (some stopped early, see below)")
     head = ("| plant | regressor | RMS e1 [rad] | max e1 [rad] | max v [V] | enters band [s] | lim sup s "
             "| bound (23) | Theorem 1 (continuous) |\n|---|---|---|---|---|---|---|---|---|")
-    lines = [f"Each cell: continuous law / generated C at {1 / summary['ts']:.0f} Hz. RMS and max over "
-             f"t in [{rows[0]['continuous']['window_s'][0]:g}, {rows[0]['continuous']['window_s'][1]:g}] s; "
-             f"band |e1| <= {summary['band_rad']:g} rad.", "", head]
+    lines = [f"{summary['scenario']} ({summary['params']}): ts = {summary['ts']:g} s, "
+             f"horizon {summary['horizon']:g} s, "
+             f"{summary['substeps']} RK4 sub-steps of the plant per sample.", "",
+             f"Each cell: continuous law / generated C at {summary['rate']}. RMS and max over {where}; "
+             f"band |e1| <= {summary['band_rad']:g} rad (\"never\": the run ends outside it).", "", head]
     for r in rows:
         c, d = r["continuous"], r["sampled"]
         both = lambda k: f"{_f(c[k])} / {_f(d[k])}"  # noqa: E731
-        th = c["theorem1"]["corrected"]
-        note = "holds" if th["holds"] else f"violated by {th['max_excess']:.3g}"
-        if "as_printed" in c["theorem1"]:
-            ap = c["theorem1"]["as_printed"]
-            note += "; as printed: " + ("holds" if ap["holds"] else f"violated by {ap['max_excess']:.3g}")
+        band = " / ".join(_f(m["t_enter_band"]) if m["ends_in_band"] else "never" for m in (c, d))
+        note = "n/a (no samples)"
+        if c["theorem1"]:
+            th = c["theorem1"]["corrected"]
+            note = "holds" if th["holds"] else f"violated by {_f(th['max_excess'], '.3g')}"
+            if "as_printed" in c["theorem1"]:
+                ap = c["theorem1"]["as_printed"]
+                note += "; as printed: " + ("holds" if ap["holds"] else f"violated by {_f(ap['max_excess'], '.3g')}")
         if r["plant"] == "nonlinear":
             note += " (not covered by the proof)"
         lines.append(f"| {r['plant']} | {r['regressor']} | {both('rms_e1')} | {both('max_e1')} | {both('max_v')} | "
-                     f"{both('t_enter_band')} | {both('limsup_s')} | {_f(c['theorem1_bound_s'])} | {note} |")
-    s = summary["single_vs_double"]
-    after = ", ".join(f"{k} {v:.2g}" for k, v in s["after"].items())
-    lines += ["", f"Single-precision C vs double C in the loop ({summary['figures_variant']}): max |dx1| over the "
-              f"run {s['x1_run']:.3g} rad (tolerance {SINGLE_TOLERANCE['x1_run']:g}); for t >= {s['settled_s']:.3g} s "
-              f"max |d| {after} (tolerance {SINGLE_TOLERANCE['after']:g}): "
-              + ("within" if s["within_tolerance"] else "OUTSIDE") + f". During the chattering transient single "
-              f"and double v differ by up to {s['v_run']:.3g} V at single samples."]
-    ch = [r["sampled"]["chattering"] for r in rows]
-    lines += ["", "Chattering of the sampled loop (v alternating in sign on consecutive samples, jumps > 1 V): "
-              + "; ".join(f"{r['plant']}/{r['regressor']}: {c['alternations']} samples"
-                          + (f" in [{c['from_s']:.3f}, {c['until_s']:.3f}] s" if c["alternations"] else "")
-                          for r, c in zip(rows, ch))
-              + ". The continuous law on the same grid: "
-              + ", ".join(str(r["continuous"]["chattering"]["alternations"]) for r in rows) + " such samples."]
+                     f"{band} | {both('limsup_s')} | {_f(c['theorem1_bound_s'])} | {note} |")
+    lines += ["", f"Every closed loop ran to the horizon ({summary['horizon']:g} s)." if not stops else
+              "Closed loops that diverged and stopped before the horizon: " + "; ".join(stops) + "."]
+    outside = [f"{r['plant']}/{r['regressor']} {k}" for r in rows for k in ("continuous", "sampled")
+               if not r[k]["ends_in_band"]]
+    if outside:
+        lines += ["", f"Ending outside the band |e1| <= {summary['band_rad']:g} rad: " + ", ".join(outside) + "."]
+    chattered = bool(next(r for r in rows if f"{r['plant']} plant, {r['regressor']} regressor"
+                          == summary["figures_variant"])["sampled"]["chattering"]["alternations"])
+    lines += ["", _single_sentence(summary, chattered), "", _chattering_sentence(rows)]
+    if summary["non_finite"]:
+        lines += ["", "Not finite, null in summary.json: " + "; ".join(summary["non_finite"]) + "."]
     return "\n".join(lines) + "\n"
 
 
-def run(params, horizon: float | None, substeps: int, band: float, out: Path, log=print) -> dict:
+def run(params, horizon: float, substeps: int, band: float, log=print) -> tuple[dict, tuple[dict, dict, str]]:
+    """Every closed loop of the file; returns the summary (without figures) and what Figures 2-6 draw."""
     runs, first = [], None
-    variants = [(plant, reg) for plant in ("linear", "nonlinear") for reg in ("paper", "reference")]
-    for i, (plant, reg) in enumerate(variants, 1):
+    total = len(VARIANTS) + 1
+    for i, (plant, reg) in enumerate(VARIANTS, 1):
         t0 = time.perf_counter()
         cont = run_continuous(params, plant, reg, horizon)
         samp = run_sil(params, "double", plant, reg, horizon=horizon, substeps=substeps)
         runs.append({"plant": plant, "regressor": reg, "continuous": summarize(params, cont, reg, band),
                      "sampled": summarize(params, samp, reg, band)})
-        log(f"[{i}/{len(variants) + 1}] {plant:9s} plant, {reg:9s} regressor: {time.perf_counter() - t0:.1f} s")
+        log(f"[{i}/{total}] {plant:9s} plant, {reg:9s} regressor: {time.perf_counter() - t0:.1f} s")
         if plant == "linear" and reg == params.controller.regressor:
             first = (cont, samp)
     t0 = time.perf_counter()
     single = run_sil(params, "single", "linear", horizon=horizon, substeps=substeps)
     cont, samp = first
-    settled = single_settled_s(params, samp, SINGLE_TOLERANCE["x1_run"] / SINGLE_TOLERANCE["after"])
-    late = samp["t"] >= settled
-    dev = {"x1_run": float(np.max(np.abs(single["x1"] - samp["x1"]))),
-           "after": {k: float(np.max(np.abs(np.asarray(single[k])[late] - np.asarray(samp[k])[late])))
-                     for k in ("x1", "x2", "v", "p_hat", "g_hat")},
-           "v_run": float(np.max(np.abs(single["v"] - samp["v"]))), "settled_s": settled}
-    dev["within_tolerance"] = (dev["x1_run"] <= SINGLE_TOLERANCE["x1_run"]
-                               and all(d <= SINGLE_TOLERANCE["after"] for d in dev["after"].values()))
-    log(f"[{len(variants) + 1}/{len(variants) + 1}] single-precision C in the loop: {time.perf_counter() - t0:.1f} s")
+    dev = single_vs_double(params, single, samp)
+    log(f"[{total}/{total}] single-precision C in the loop: {time.perf_counter() - t0:.1f} s")
     variant = f"linear plant, {params.controller.regressor} regressor"
-    figs = section5_figures(params, samp, cont, out / "figures", variant)
-    return {"params": Path(params.path).name, "params_sha256": params.sha256, "ts": params.simulation.ts,
-            "horizon": float(samp["t"][-1] + params.simulation.ts), "substeps": substeps, "band_rad": band,
-            "runs": runs, "single_vs_double": dev, "single_tolerance": SINGLE_TOLERANCE,
-            "figures_variant": variant, "figures": sorted(str(p.relative_to(out)) for p in figs)}
+    summary = {"params": Path(params.path).name, "params_sha256": params.sha256, "scenario": params.scenario.name,
+               "ts": params.simulation.ts, "rate": rate_label(params.simulation.ts), "horizon": horizon,
+               "substeps": substeps, "band_rad": band, "runs": runs,
+               "single_precision": {"samples": int(len(single["t"])), "completed": single["stopped"] is None,
+                                    "stopped": single["stopped"]},
+               "single_vs_double": dev, "figures_variant": variant}
+    return summary, (samp, cont, variant)
+
+
+def findings(summary: dict) -> list[str]:
+    """What --strict refuses: closed loops that stopped early or do not end inside the band."""
+    out = _stops(summary)
+    out += [f"{r['plant']}/{r['regressor']} {k} ends outside the band" for r in summary["runs"]
+            for k in ("continuous", "sampled") if not r[k]["ends_in_band"]]
+    return out
+
+
+def _options(args, params) -> float:
+    """Refuse options no run can use (exit 2); returns the horizon in s."""
+    ts = params.simulation.ts
+    horizon = params.simulation.horizon if args.horizon is None else args.horizon
+    if not math.isfinite(horizon) or horizon < ts:
+        raise UsageError(f"--horizon = {horizon!r}: must be a number >= simulation.ts = {ts!r} s (one sample)")
+    if horizon / ts > SAMPLES_MAX:
+        raise UsageError(f"--horizon = {horizon!r}: horizon/ts = {horizon / ts:.3g} samples exceeds {SAMPLES_MAX:.0e}")
+    return horizon
+
+
+def _main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog=TOOL, description=__doc__.split("\n\n")[0] + ".",
+                                 epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: %(default)s)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="output folder (default: build/ for params/paper.toml, build/<stem>/ for any other file)")
+    ap.add_argument("--horizon", type=float, default=None,
+                    help=f"simulated time in s, >= ts and <= {SAMPLES_MAX:.0e} samples (default: the params file's)")
+    ap.add_argument("--substeps", type=int, default=4, help="RK4 sub-steps of the plant per sample, 1..1000 "
+                                                           "(default: %(default)s)")
+    ap.add_argument("--band", type=float, default=None,
+                    help=f"final tracking band in rad, > 0 (default: {BAND_FRACTION:g} x the reference amplitude, "
+                         "or x |x1(0)| when the amplitude is 0)")
+    ap.add_argument("--strict", action="store_true",
+                    help=f"exit {EXIT_FINDING} when any closed loop stopped early or does not end inside --band")
+    args = ap.parse_args(argv)
+    if not 1 <= args.substeps <= 1000:
+        raise UsageError(f"--substeps = {args.substeps}: must be an integer in [1, 1000]")
+    if args.band is not None and not (math.isfinite(args.band) and args.band > 0):
+        raise UsageError(f"--band = {args.band!r}: must be a finite number > 0 (rad)")
+    params = load_checked(args.params)
+    args.band = args.band if args.band is not None else default_band(params)
+    horizon = _options(args, params)
+    out = check_out(args.out if args.out is not None else default_out(params, ROOT / "build"))
+    summary, (samp, cont, variant) = run(params, horizon, args.substeps, args.band)
+    with staged(out / "figures") as tmp:
+        figs = section5_figures(params, samp, cont, tmp, variant, horizon=horizon, band=args.band)
+        summary["figures"] = sorted(f"figures/{p.name}" for p in figs)
+        notes: list[str] = []
+        summary = json_safe(summary, notes=notes)
+        summary["non_finite"] = notes
+        md = markdown(summary)
+        write_atomic({out / "summary.json": json.dumps(summary, indent=2, allow_nan=False) + "\n",
+                      out / "summary.md": md})
+    print(md)
+    print(f"wrote {out}/summary.json, summary.md and {len(summary['figures'])} figure files in {out}/figures")
+    found = findings(summary)
+    if args.strict and found:
+        print(f"{TOOL}: --strict: {len(found)} finding(s): " + "; ".join(found)[:250], file=sys.stderr)
+        return EXIT_FINDING
+    return EXIT_OK
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m simulation", description=__doc__.split("\n\n")[0] + ".")
-    ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: %(default)s)")
-    ap.add_argument("--out", type=Path, default=ROOT / "build", help="output folder (default: %(default)s)")
-    ap.add_argument("--horizon", type=float, default=None, help="simulated time in s (default: the params file's)")
-    ap.add_argument("--substeps", type=int, default=4, help="RK4 sub-steps of the plant per sample (default: 4)")
-    ap.add_argument("--band", type=float, default=BAND, help="final tracking band in rad (default: %(default)s)")
-    args = ap.parse_args(argv)
-    if args.horizon is not None and not args.horizon > 0 or args.substeps < 1 or not args.band > 0:
-        ap.error("--horizon and --band must be > 0 and --substeps >= 1")
-    try:
-        params = load_params(args.params)
-    except (ParamsError, ControlDirectionError) as exc:
-        print(f"error: {exc}; nothing written", file=sys.stderr)
-        return 2
-    summary = run(params, args.horizon, args.substeps, args.band, args.out)
-    md = markdown(summary)
-    write_atomic({args.out / "summary.json": json.dumps(summary, indent=2) + "\n", args.out / "summary.md": md})
-    print(md)
-    print(f"wrote {args.out}/summary.json, summary.md and {len(summary['figures'])} figure files in {args.out}/figures")
-    return 0
+    return guarded(TOOL, _main, argv)
 
 
 if __name__ == "__main__":

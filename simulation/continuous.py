@@ -16,7 +16,9 @@ def run_continuous(params: Params, plant: str = "linear", regressor: str | None 
 
     The default h = ts/10 resolves the transient, where the robust term's slope (G_hat^T w)^2/eps_v
     is large: x1(20 s) agrees with h = ts/4 to 1e-7 rad. Returns t (N+1), x1, x2, p_hat, g_hat and
-    the controller's v and s at every grid point.
+    the controller's v and s at every grid point, and ``stopped``: None, or for a loop that diverged
+    (the integration overflows to inf/NaN) {"t": first grid time with a non-finite value, "reason"};
+    the arrays then end before that time.
     """
     params = variant(params, regressor)
     h = h or params.simulation.ts / 10
@@ -32,5 +34,12 @@ def run_continuous(params: Params, plant: str = "linear", regressor: str | None 
     law = controller_law(params.controller.regressor).map(n + 1)
     v, s, _, _ = law(traj[:, 0][None], traj[:, 1][None], ref[:, 0][None], ref[:, 1][None], ref[:, 2][None],
                      traj[:, 2:5].T, traj[:, 5:9].T, g.lambda_s, g.gamma0, g.gamma1, g.gamma2, g.h1, g.h2, g.eps_v)
-    return {"t": ts, "x1": traj[:, 0], "x2": traj[:, 1], "p_hat": traj[:, 2:5], "g_hat": traj[:, 5:9],
-            "v": np.asarray(v).ravel(), "s": np.asarray(s).ravel()}
+    run = {"t": ts, "x1": traj[:, 0], "x2": traj[:, 1], "p_hat": traj[:, 2:5], "g_hat": traj[:, 5:9],
+           "v": np.asarray(v).ravel(), "s": np.asarray(s).ravel(), "stopped": None}
+    finite = np.isfinite(traj).all(axis=1) & np.isfinite(run["v"]) & np.isfinite(run["s"])
+    if not finite.all():
+        k = int(np.argmin(finite))
+        what = "closed-loop state" if not np.isfinite(traj[k]).all() else "control law output v, s"
+        run = {key: val[:k] for key, val in run.items() if key != "stopped"}
+        run["stopped"] = {"t": float(ts[k]), "reason": f"{what} not finite (RK4 of the continuous law)"}
+    return run

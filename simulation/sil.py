@@ -55,6 +55,11 @@ def run_sil(params: Params, precision: str = "double", plant: str = "linear", re
 
     At t_k = k*ts: the C step reads x(t_k) and the reference at t_k, returns v_k (recorded with s_k
     and the estimates it used), and v_k is held while `substeps` RK4 steps carry the plant to t_k + ts.
+
+    A loop that diverges is a finding, not an error: when the step refuses a sample (a status other
+    than PAM_FTC_OK, e.g. PAM_FTC_ERR_RANGE when v overflows) or the plant state stops being finite,
+    the run stops there. The arrays then hold the samples before t_stop, ``x_final`` the state at
+    t_stop and ``stopped`` = {"t": t_stop, "reason": ...}; ``stopped`` is None for a complete run.
     """
     params = variant(params, regressor, discretization)
     ctl = controller_library(params, precision, cflags)
@@ -69,6 +74,7 @@ def run_sil(params: Params, precision: str = "double", plant: str = "linear", re
     out["p_hat"], out["g_hat"] = np.empty((n, 3)), np.empty((n, 4))
     x = np.array([params.initial.x1, params.initial.x2])
     inp = ctl.Input()
+    stopped = None
     for k in range(n):
         t = k * ts
         inp.x1, inp.x2 = x[0], x[1]
@@ -76,8 +82,15 @@ def run_sil(params: Params, precision: str = "double", plant: str = "linear", re
         out["p_hat"][k], out["g_hat"][k] = state.p_hat[:], state.g_hat[:]
         rc, o = ctl.step(state, gains, inp)
         if rc != 0:
-            raise RuntimeError(f"pam_ftc_step returned {STATUS[rc]} at t = {t:.4f} s")
+            stopped = {"t": t, "reason": f"pam_ftc_step returned {STATUS.get(rc, rc)}"}
+            break
         out["t"][k], out["x1"][k], out["x2"][k], out["v"][k], out["s"][k] = t, x[0], x[1], o.v, o.s
         x = np.asarray(step_plant(t, x, o.v), dtype=float).ravel()
-    out["x_final"] = x
+        if not (math.isfinite(x[0]) and math.isfinite(x[1])):
+            k += 1
+            stopped = {"t": k * ts, "reason": "plant state not finite"}
+            break
+    if stopped is not None:
+        out = {key: val[:k] for key, val in out.items()}
+    out["x_final"], out["stopped"] = x, stopped
     return out

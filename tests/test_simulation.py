@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import mutate_params, run_module
-from simulation.metrics import theorem1_along
+from simulation.metrics import CONTRACTION, REL_RUN, rate_label, theorem1_along
 
 FIGURES = ["fig2_angle", "fig3_velocity", "fig4_angle_error", "fig5_velocity_error", "fig6_control",
            "faults", "estimates"]
@@ -23,16 +23,21 @@ def summary(tmp_path_factory):
     return out, json.loads((out / "summary.json").read_text())
 
 
-def test_four_rows_both_controllers(summary):
+def test_four_rows_both_controllers(summary, paper_params):
     _, s = summary
+    T, ts = paper_params.simulation.horizon, paper_params.simulation.ts
+    assert s["horizon"] == T and s["ts"] == ts and s["scenario"] == paper_params.scenario.name
     assert [(r["plant"], r["regressor"]) for r in s["runs"]] == [
         ("linear", "paper"), ("linear", "reference"), ("nonlinear", "paper"), ("nonlinear", "reference")]
     for r in s["runs"]:
         for ctl in ("continuous", "sampled"):
             m = r[ctl]
-            assert m["window_s"] == [pytest.approx(10.0, abs=1e-3), pytest.approx(20.0, abs=2e-3)]
+            assert m["window_s"] == [pytest.approx(T / 2, abs=ts), pytest.approx(T, abs=2 * ts)]
+            assert m["completed"] and m["stopped"] is None and m["ends_in_band"]
             for key in ("rms_e1", "max_e1", "max_v", "t_enter_band", "limsup_s", "theorem1_bound_s"):
                 assert np.isfinite(m[key]), key
+    assert s["single_precision"] == {"samples": round(T / ts), "completed": True, "stopped": None}
+    assert s["non_finite"] == []
 
 
 def test_tracking_band_and_theorem_bound(summary):
@@ -64,10 +69,16 @@ def test_theorem_check_can_fail(paper_params):
     assert not theorem1_along(paper_params, run, "reference")["corrected"]["holds"]
 
 
-def test_single_precision_within_tolerance(summary):
+def test_single_precision_within_tolerance(summary, paper_params):
+    """Within the tolerances derived from the run (metrics.single_vs_double), and within the old fixed
+    1e-3 rad / 1e-4 too; the tolerances scale with the run: REL_RUN times max|x1|, which is x1(0) here."""
     _, s = summary
     d = s["single_vs_double"]
-    assert d["within_tolerance"] and d["x1_run"] <= 1e-3 and max(d["after"].values()) <= 1e-4
+    assert d["within_tolerance"] and d["completed"] and d["x1_run"] <= 1e-3 and max(d["after"].values()) <= 1e-4
+    assert d["tolerance"]["x1_run"] == pytest.approx(REL_RUN * abs(paper_params.initial.x1))
+    assert d["tolerance"]["after"]["x1"] == pytest.approx(REL_RUN / CONTRACTION * abs(paper_params.initial.x1))
+    assert all(d["after"][k] <= d["tolerance"]["after"][k] for k in d["after"])
+    assert "within." in (summary[0] / "summary.md").read_text()
 
 
 def test_figures_are_valid(summary):
@@ -83,6 +94,24 @@ def test_figures_are_valid(summary):
         assert "<svg" in svg and "time t [s]" in svg
     md = (out / "summary.md").read_text()
     assert md.count("\n| linear |") == 2 and md.count("\n| nonlinear |") == 2
+
+
+def test_labels_follow_the_run(summary, paper_params):
+    """Titles name the file's scenario and rate; Figure 6 zooms on the chattering window the run found."""
+    out, s = summary
+    rate = rate_label(paper_params.simulation.ts)
+    for name in FIGURES:
+        svg = (out / "figures" / f"{name}.svg").read_text()
+        assert paper_params.scenario.name in svg and rate in svg, name
+    lin = next(r for r in s["runs"] if (r["plant"], r["regressor"]) == ("linear", paper_params.controller.regressor))
+    ch = lin["sampled"]["chattering"]
+    assert ch["alternations"] > 0
+    fig6 = (out / "figures" / "fig6_control.svg").read_text()
+    window = f"[{ch['from_s']:.3g}, {ch['until_s']:.3g}] s"
+    assert f"{ch['alternations']} alternating samples in {window}: the {rate} loop" in fig6
+    md = (out / "summary.md").read_text()
+    assert f"generated C at {rate}" in md and "Chattering of the sampled loop" in md
+    assert f"{ch['alternations']} samples in [{ch['from_s']:.3f}, {ch['until_s']:.3f}] s" in md
 
 
 def test_bad_params_exit_2(tmp_path):
