@@ -144,21 +144,22 @@ def markdown(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run(params, horizon: float, substeps: int, band: float, log=print) -> tuple[dict, tuple[dict, dict, str]]:
+def run(params, horizon: float, substeps: int, band: float, log=print,
+        cache: Path | None = None) -> tuple[dict, tuple[dict, dict, str]]:
     """Every closed loop of the file; returns the summary (without figures) and what Figures 2-6 draw."""
     runs, first = [], None
     total = len(VARIANTS) + 1
     for i, (plant, reg) in enumerate(VARIANTS, 1):
         t0 = time.perf_counter()
         cont = run_continuous(params, plant, reg, horizon)
-        samp = run_sil(params, "double", plant, reg, horizon=horizon, substeps=substeps)
+        samp = run_sil(params, "double", plant, reg, horizon=horizon, substeps=substeps, cache=cache)
         runs.append({"plant": plant, "regressor": reg, "continuous": summarize(params, cont, reg, band),
                      "sampled": summarize(params, samp, reg, band)})
         log(f"[{i}/{total}] {plant:9s} plant, {reg:9s} regressor: {time.perf_counter() - t0:.1f} s")
         if plant == "linear" and reg == params.controller.regressor:
             first = (cont, samp)
     t0 = time.perf_counter()
-    single = run_sil(params, "single", "linear", horizon=horizon, substeps=substeps)
+    single = run_sil(params, "single", "linear", horizon=horizon, substeps=substeps, cache=cache)
     cont, samp = first
     dev = single_vs_double(params, single, samp)
     log(f"[{total}/{total}] single-precision C in the loop: {time.perf_counter() - t0:.1f} s")
@@ -215,7 +216,9 @@ def _main(argv: list[str] | None = None) -> int:
     args.band = args.band if args.band is not None else default_band(params)
     horizon = _options(args, params)
     out = check_out(args.out if args.out is not None else default_out(params, ROOT / "build"))
-    summary, (samp, cont, variant) = run(params, horizon, args.substeps, args.band)
+    # an explicit --out keeps every build product inside it; the default outputs share build/sil
+    cache = out / "sil-cache" if args.out is not None else None
+    summary, (samp, cont, variant) = run(params, horizon, args.substeps, args.band, cache=cache)
     with staged(out / "figures") as tmp:
         figs = section5_figures(params, samp, cont, tmp, variant, horizon=horizon, band=args.band)
         summary["figures"] = sorted(f"figures/{p.name}" for p in figs)

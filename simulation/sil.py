@@ -2,7 +2,8 @@
 
 ``run_sil`` runs any params file with either build (double or single), either plant (linear (7)
 or nonlinear (1)-(4)), either regressor and either discretization: a variant that differs from
-the committed generated/ tree is generated under build/sil/ first (cached by content).
+the committed generated/ tree is generated under build/sil/ first (cached by content), or under
+the ``cache`` folder a caller names (the simulation CLI names one inside an explicit --out).
 """
 from __future__ import annotations
 
@@ -30,15 +31,17 @@ def variant(params: Params, regressor: str | None = None, discretization: str | 
 
 
 def controller_library(params: Params, precision: str = "double", cflags: tuple[str, ...] = (),
-                       extra_sources: tuple[Path, ...] = ()) -> CController:
+                       extra_sources: tuple[Path, ...] = (), cache: Path | None = None) -> CController:
     """Generate (if needed) and compile the C controller of exactly this params' variant.
 
-    ``cflags`` are added to the loader's compile flags (e.g. sanitizers)."""
+    ``cflags`` are added to the loader's compile flags (e.g. sanitizers); sources and the compiled
+    library go under ``cache`` (default build/sil), keyed by the generated text's digest."""
+    root = cache if cache is not None else BUILD
     files = render_tree(params)
-    folder = BUILD / tree_digest(files)[:16]
+    folder = root / tree_digest(files)[:16]
     if not (folder / FOLDER[precision] / "pam_ftc.c").exists():
         write_tree(files, folder)
-    return CController(folder / FOLDER[precision], build_dir=BUILD / "lib", extra_flags=cflags,
+    return CController(folder / FOLDER[precision], build_dir=root / "lib", extra_flags=cflags,
                        extra_sources=extra_sources)
 
 
@@ -50,7 +53,7 @@ def reference(params: Params, t: float) -> tuple[float, float, float]:
 
 def run_sil(params: Params, precision: str = "double", plant: str = "linear", regressor: str | None = None,
             discretization: str | None = None, horizon: float | None = None, substeps: int = 4,
-            cflags: tuple[str, ...] = ()) -> dict:
+            cflags: tuple[str, ...] = (), cache: Path | None = None) -> dict:
     """The sampled-data closed loop with the generated C in it.
 
     At t_k = k*ts: the C step reads x(t_k) and the reference at t_k, returns v_k (recorded with s_k
@@ -62,7 +65,7 @@ def run_sil(params: Params, precision: str = "double", plant: str = "linear", re
     t_stop and ``stopped`` = {"t": t_stop, "reason": ...}; ``stopped`` is None for a complete run.
     """
     params = variant(params, regressor, discretization)
-    ctl = controller_library(params, precision, cflags)
+    ctl = controller_library(params, precision, cflags, cache=cache)
     ts = params.simulation.ts
     n = round((horizon if horizon is not None else params.simulation.horizon) / ts)
     step_plant = plant_sample_step(plant_rhs(params, plant), ts, substeps)

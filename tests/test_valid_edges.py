@@ -56,6 +56,7 @@ def test_edge_file_runs_every_target(tmp_path, capsys, edge):
         err = capsys.readouterr().err
         assert rc == 0, f"{edge}: {name} exit {rc}: {err[-1500:]}"
         assert "Traceback" not in err
+    assert (out / "sim" / "sil-cache").is_dir(), "an explicit --out keeps the compiled controller inside it"
     summary = json.loads((out / "sim" / "summary.json").read_text())
     assert summary["ts"] == float(dict((k, v) for _, k, v in EDGES[edge]).get("ts", "0.001"))
     md = (out / "sim" / "summary.md").read_text()
