@@ -12,7 +12,7 @@ REFERENCE := params/paper.toml
 
 .PHONY: all verify regenerate simulate campaign bench check-generated firmware pil fuzz cppcheck test system-deps clean distclean help
 
-all: verify regenerate simulate  ## the main job: verify the paper, regenerate the C, simulate Section 5
+all: verify regenerate simulate  ## the main job: verify the paper, regenerate the C, simulate the params file's scenario (PARAMS=F: build/<stem>/)
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
@@ -30,18 +30,18 @@ verify: $(STAMP)  ## derive and check every claim of the paper; write generated/
 regenerate: $(STAMP)  ## generate the controller's C into generated/c and generated/c_f32 (PARAMS=F: build/<stem>/c*)
 	$(PY) -m codegen --params $(PARAMS)
 
-simulate: $(STAMP)  ## the params file's scenario in closed loop: build/figures/, build/summary.json and summary.md
+simulate: $(STAMP)  ## the scenario in closed loop: build/figures/, build/summary.json, summary.md (PARAMS=F: build/<stem>/)
 	$(PY) -m simulation --params $(PARAMS)
 
-campaign: $(STAMP)  ## fault campaigns on Dask: [campaign] scenarios, both regressors -> build/campaign/
+campaign: $(STAMP)  ## fault campaigns on Dask: [campaign] scenarios, both regressors -> build/campaign/ (PARAMS=F: build/<stem>/campaign/)
 	$(PY) -m simulation.campaign --params $(PARAMS)
 
-bench: $(STAMP)  ## benchmarks: step instructions (callgrind) and ns/call vs baselines, closed loop, tool times
+bench: $(STAMP)  ## benchmarks: step instructions (callgrind) and ns/call vs baselines, closed loop, tool times -> build/bench.json
 	$(PY) -m bench --params $(PARAMS)
 
 # Cortex-M4F cross build and processor-in-the-loop on QEMU (Debian: gcc-arm-none-eabi
 # libnewlib-arm-none-eabi qemu-system-arm); the commands say how to install what is missing.
-firmware: $(STAMP)  ## cross-build generated/c_f32 for the Cortex-M4F; size/stack report in build/firmware/
+firmware: $(STAMP)  ## cross-build the single-precision C for the Cortex-M4F; size/stack report in build/firmware/ (PARAMS=F: build/<stem>/firmware/)
 	$(PY) -m firmware build --params $(PARAMS)
 
 pil: $(STAMP)  ## processor-in-the-loop on an emulated Cortex-M4: bit-exactness and instructions per step
@@ -50,7 +50,7 @@ pil: $(STAMP)  ## processor-in-the-loop on an emulated Cortex-M4: bit-exactness 
 fuzz: $(STAMP)  ## libFuzzer over pam_ftc_step, both builds, >= 10^6 executions each (clang, libclang-rt-14-dev)
 	$(PY) fuzz/run.py --params $(PARAMS)
 
-cppcheck: $(STAMP)  ## cppcheck --enable=all with the MISRA addon over generated/ (0 errors)
+cppcheck: $(STAMP)  ## cppcheck --enable=all with the MISRA addon over the generated C (0 errors)
 	$(PY) tools/cppcheck_report.py --params $(PARAMS)
 
 check-generated: $(STAMP)  ## fail (with the diff) if generated/ differs from what the generators write
