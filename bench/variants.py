@@ -1,0 +1,123 @@
+"""The variants of the step (generated, hand-written, CasADi as emitted, SymPy cse) and the peers' C."""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import os
+from pathlib import Path
+
+from .base import BENCH, GAIN_NAMES, RECORD_NAMES, ROOT, Trees
+
+
+@dataclasses.dataclass(frozen=True)
+class Variant:
+    name: str
+    kind: str                 # api | casadi | sympy (the harness's calling convention)
+    precision: str            # double | single
+    validates: bool           # implements the contract's validation and isfinite check
+    entry: str                # the function callgrind counts (inclusive of its callees)
+    sources: tuple            # C files compiled (each its own translation unit)
+    include: tuple            # -I folders
+    defines: tuple = ()
+    match: str = "baseline_double"   # the baseline doing the same job (same precision and checks)
+    description: str = ""
+    tanh: str = "libm tanh"
+    fixed_law: bool = False   # hand-written for BASELINE_LAW only, whatever the params file's law
+
+
+def variants(work: Path, trees: Trees) -> list[Variant]:
+    """Every variant of the step, in table order. CasADi's and SymPy's C are emitted into ``work``."""
+    bl = BENCH / "baseline" / "baseline.c"
+    GEN_DOUBLE, GEN_SINGLE = trees.double, trees.single   # noqa: N806 (the params file's trees)
+    dbl, sgl = os.path.relpath(GEN_DOUBLE, ROOT), os.path.relpath(GEN_SINGLE, ROOT)
+    return [
+        Variant("gen_double", "api", "double", True, "pam_ftc_step", (GEN_DOUBLE / "pam_ftc.c",), (GEN_DOUBLE,),
+                match="baseline_double", description=f"{dbl} pam_ftc_step (the product)"),
+        Variant("gen_double_core", "api", "double", False, "bench_gen_core_step", (BENCH / "gen_core.c",),
+                (GEN_DOUBLE,), match="baseline_double_noval",
+                description=f"{dbl} numeric core alone (pam_ftc_core, no checks)"),
+        Variant("baseline_double", "api", "double", True, "bl_step", (bl,), (GEN_DOUBLE,),
+                match="baseline_double", description="hand-written, full contract (bench/baseline/baseline.c)",
+                fixed_law=True),
+        Variant("baseline_double_noval", "api", "double", False, "bl_step_noval", (bl,), (GEN_DOUBLE,),
+                match="baseline_double_noval", description="hand-written, arithmetic only, no checks",
+                fixed_law=True),
+        Variant("casadi_emitted", "casadi", "double", False, "pam_ftc_step", (work / "casadi" / "casadi_step.c",),
+                (work / "casadi",), match="baseline_double_noval",
+                description="CasADi f.generate() as emitted, pam_ftc_step(arg,res,iw,w,mem)"),
+        Variant("sympy_cse", "sympy", "double", False, "sympy_step", (work / "sympy" / "sympy_step.c",), (),
+                match="baseline_double_noval", description="sympy.cse + sympy.ccode of the step"),
+        Variant("gen_single", "api", "single", True, "pam_ftc_step", (GEN_SINGLE / "pam_ftc.c",), (GEN_SINGLE,),
+                match="baseline_single", description=f"{sgl} pam_ftc_step (the product)",
+                tanh="pam_ftc_tanhf (portable)"),
+        Variant("gen_single_core", "api", "single", False, "bench_gen_core_step", (BENCH / "gen_core.c",),
+                (GEN_SINGLE,), match="baseline_single_noval",
+                description=f"{sgl} numeric core alone (no checks)", tanh="pam_ftc_tanhf (portable)"),
+        Variant("baseline_single", "api", "single", True, "bl_step", (bl,), (GEN_SINGLE,), ("BL_SINGLE",),
+                match="baseline_single", description="hand-written float, full contract, portable tanhf",
+                tanh="bl_tanhf: pam_ftc_tanhf's algorithm and constants", fixed_law=True),
+        Variant("baseline_single_noval", "api", "single", False, "bl_step_noval", (bl,), (GEN_SINGLE,),
+                ("BL_SINGLE",), match="baseline_single_noval",
+                description="hand-written float, no checks, portable tanhf",
+                tanh="bl_tanhf: pam_ftc_tanhf's algorithm and constants", fixed_law=True),
+        Variant("baseline_single_libm", "api", "single", True, "bl_step", (bl,), (GEN_SINGLE,),
+                ("BL_SINGLE", "BL_LIBM_TANHF"), match="baseline_single",
+                description="hand-written float, full contract, glibc tanhf", tanh="glibc tanhf",
+                fixed_law=True),
+    ]
+
+
+def null_variant(trees: Trees) -> Variant:
+    return Variant("harness_null", "api", "double", False, "bench_null_step", (BENCH / "null_step.c",),
+                   (trees.double,), description="empty step: the harness's own cost per call")
+
+
+
+def emit_casadi(folder: Path, regressor: str, discretization: str) -> dict:
+    """f.generate('casadi_step.c', {'with_header': True}) of codegen's step Function, into ``folder``."""
+    from codegen.functions import controller_step
+    f = controller_step(regressor, discretization)
+    folder.mkdir(parents=True, exist_ok=True)
+    with contextlib.chdir(folder):
+        f.generate("casadi_step.c", {"with_header": True})
+    return {"function": f.name(), "n_instructions": int(f.n_instructions()),
+            "signature": str(f).split(":", 1)[1].strip() if ":" in str(f) else str(f),
+            "files": ["casadi_step.c", "casadi_step.h"]}
+
+
+def emit_sympy(folder: Path, regressor: str, discretization: str) -> dict:
+    """A C function from sympy.cse of the step's SymPy expressions, printed with sympy.ccode."""
+    import sympy as sp
+    from sympy.printing.c import C99CodePrinter
+    from derivation import symbols as S
+    from derivation.control_law import TS, controller_step as sym_step
+    st = sym_step(regressor, discretization)
+    exprs = [st.law.v, st.law.s, *st.p_hat_next, *st.g_hat_next]
+    order = [S.x1, S.x2, S.x1d, S.x2d, S.x2d_dot, *S.p_hat, *S.g_hat, S.lambda_s, S.gamma0, S.gamma1,
+             S.gamma2, S.h1, S.h2, S.eps_v, TS]
+    cname = dict(zip(order, [*RECORD_NAMES, *GAIN_NAMES]))
+    free = set().union(*(e.free_symbols for e in exprs))
+    assert free <= set(cname), free - set(cname)
+
+    class Printer(C99CodePrinter):
+        def _print_Symbol(self, expr):
+            return cname.get(expr) or super()._print_Symbol(expr)
+
+    pr = Printer()
+    repl, red = sp.cse(exprs, symbols=sp.numbered_symbols("t"))
+    lines = ["/* sympy_step.c -- emitted by python -m bench: sympy.cse + sympy.ccode of",
+             f" * derivation.control_law.controller_step({regressor!r}, {discretization!r}): v, s, "
+             "p_hat_next, g_hat_next. */",
+             "#include <math.h>", "",
+             "void sympy_step(const double *z, double *r)", "{"]
+    for i, sym in enumerate(order):
+        if sym in free:
+            lines.append(f"    const double {cname[sym]} = z[{i}];")
+    for sym, e in repl:
+        lines.append(f"    const double {sym} = {pr.doprint(e)};")
+    for i, e in enumerate(red):
+        lines.append(f"    r[{i}] = {pr.doprint(e)};")
+    lines.append("}")
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "sympy_step.c").write_text("\n".join(lines) + "\n")
+    return {"cse_temporaries": len(repl), "sympy": sp.__version__, "file": "sympy_step.c"}
