@@ -23,7 +23,7 @@ import numpy as np
 from derivation.params import Params
 
 from . import portable_math as pm
-from .certify import Certificate, describe, step_certificate
+from .certify import Certificate, CertificationError, describe, step_certificate
 from .layout import GAINS, INPUT, OUTPUT, STATE, STEP_INPUTS, STEP_OUTPUTS
 
 GENERATOR_VERSION = "0.1.0"
@@ -38,6 +38,7 @@ class Precision:
     ctype: str       # "double" | "float"
     fsuffix: str     # libm suffix: "" | "f"
     tanh: str        # the tanh the core calls: libm's, or the portable pam_ftc_tanhf
+    expm1: str       # the expm1 likewise: libm's, or the portable pam_ftc_expm1f (argument <= 0 only)
 
     def literal(self, x: float) -> str:
         """A C literal of this precision: shortest text that rounds back to the same value."""
@@ -49,12 +50,12 @@ class Precision:
         return text + ("f" if self.ctype == "float" else "")
 
 
-PRECISIONS = {"double": Precision("double", "double", "", "tanh"),
-              "single": Precision("single", "float", "f", "pam_ftc_tanhf")}
+PRECISIONS = {"double": Precision("double", "double", "", "tanh", "expm1"),
+              "single": Precision("single", "float", "f", "pam_ftc_tanhf", "pam_ftc_expm1f")}
 
 _UNARY = {"NEG": "-{0}", "SQ": "{0}*{0}", "TWICE": "{0} + {0}", "INV": "{one}/{0}",
           "SQRT": "sqrt{f}({0})", "FABS": "fabs{f}({0})", "TANH": "{tanh}({0})", "EXP": "exp{f}({0})",
-          "EXPM1": "expm1{f}({0})", "LOG": "log{f}({0})", "SIN": "sin{f}({0})", "COS": "cos{f}({0})",
+          "EXPM1": "{expm1}({0})", "LOG": "log{f}({0})", "SIN": "sin{f}({0})", "COS": "cos{f}({0})",
           "TAN": "tan{f}({0})", "ATAN": "atan{f}({0})", "SINH": "sinh{f}({0})", "COSH": "cosh{f}({0})",
           "NOT": "!{0} ? {one} : {zero}",
           "SIGN": "({0} > {zero}) ? {one} : (({0} < {zero}) ? -{one} : {zero})"}
@@ -123,7 +124,8 @@ def print_instruction(f: ca.Function, k: int, prec: Precision, name, inputs, out
     if op in _UNARY or op in _BINARY:
         table = _UNARY if op in _UNARY else _BINARY
         args = [name(i) for i in a[: 1 if op in _UNARY else 2]]
-        return lhs + table[op].format(*args, f=prec.fsuffix, one=one, zero=zero, tanh=prec.tanh) + ";", r[0]
+        return lhs + table[op].format(*args, f=prec.fsuffix, one=one, zero=zero, tanh=prec.tanh,
+                                     expm1=prec.expm1) + ";", r[0]
     raise NotImplementedError(f"CasADi operation OP_{op} has no C printer in codegen/emit.py")
 
 
@@ -168,6 +170,27 @@ def function_source(f: ca.Function, name: str, precision: str = "double") -> str
             f"{body}\n}}\n")
 
 
+def expm1_args_nonpositive(f: ca.Function, positive_inputs: set[int]) -> bool:
+    """Whether every expm1 in f takes -(a product of inputs from positive_inputs), i.e. x <= 0 (or -inf)
+    whenever those inputs are > 0: pam_ftc_expm1f's domain. For the step, positive_inputs are the
+    gains, validated > 0 before any result is committed (fast test and slow path alike)."""
+    positive, nonpositive = set(), set()           # work slots
+    for k in range(f.n_instructions()):
+        op, a, r = _OPS[f.instruction_id(k)], f.instruction_input(k), f.instruction_output(k)
+        if op == "OUTPUT":
+            continue
+        if op == "EXPM1" and a[0] not in nonpositive:
+            return False
+        positive.discard(r[0])
+        nonpositive.discard(r[0])
+        if (op == "INPUT" and a[0] in positive_inputs) or (op == "MUL" and {a[0], a[1]} <= positive) \
+                or (op == "SQ" and a[0] in positive):
+            positive.add(r[0])
+        elif op == "NEG" and a[0] in positive:
+            nonpositive.add(r[0])
+    return True
+
+
 def _env() -> jinja2.Environment:
     return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)), undefined=jinja2.StrictUndefined,
                               trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True,
@@ -193,6 +216,11 @@ def context(params: Params, precision: str) -> dict:
     c = params.controller
     cert = step_certificate(c.regressor, c.discretization)
     lines = core_statements(cert, prec)
+    portable_expm1 = prec.expm1 == "pam_ftc_expm1f" and any("pam_ftc_expm1f" in x for x in lines)
+    if portable_expm1 and not expm1_args_nonpositive(cert.function, {i for i, m in enumerate(STEP_INPUTS)
+                                                                     if m in GAINS}):
+        raise CertificationError("an expm1 of the step is not -(product of gains): outside pam_ftc_expm1f's "
+                                 "domain x <= 0")
     fast = fast_path_statements(cert, prec)
     names = describe(cert)
     n_res = sum(m.size for m in STEP_OUTPUTS)
@@ -212,11 +240,16 @@ def context(params: Params, precision: str) -> dict:
         "n_res": n_res, "core": lines, "fast": fast,
         "n_instructions": cert.function.n_instructions(), "zero": prec.literal(0.0),
         "portable_tanh": prec.tanh == "pam_ftc_tanhf" and any("pam_ftc_tanhf" in x for x in lines),
+        "portable_expm1": portable_expm1,
         "pm": {"small": prec.literal(pm.SMALL), "saturate": prec.literal(pm.SATURATE),
                "poly": [prec.literal(c) for c in pm.TANH_POLY], "inv_ln2": prec.literal(pm.INV_LN2),
                "ln2_hi": prec.literal(pm.LN2_HI), "ln2_lo": prec.literal(pm.LN2_LO),
                "taylor": [prec.literal(c) for c in pm.EXP_TAYLOR], "pow2": [prec.literal(c) for c in pm.POW2],
-               "half": prec.literal(0.5), "two": prec.literal(2.0), "max_ulp": f"{pm.TANH_MAX_ULP:g}"},
+               "half": prec.literal(0.5), "two": prec.literal(2.0), "max_ulp": f"{pm.TANH_MAX_ULP:g}",
+               "expm1_small": prec.literal(pm.EXPM1_SMALL), "expm1_tiny": prec.literal(pm.EXPM1_TINY),
+               "expm1_saturate": prec.literal(pm.EXPM1_SATURATE),
+               "expm1_pow2": [prec.literal(c) for c in pm.EXPM1_POW2], "minus_one": prec.literal(-1.0),
+               "expm1_max_ulp": f"{pm.EXPM1_MAX_ULP:g}"},
     }
 
 

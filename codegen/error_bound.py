@@ -24,7 +24,7 @@ import numpy as np
 
 UNIT_SINGLE = 2.0**-24
 ETA_SINGLE = 2.0**-150
-LIBM_UNITS = 8.0   # 4 ulp: covers pam_ftc_tanhf (< 2 ulp, exhaustive) and glibc expm1f (<= 2 ulp documented)
+LIBM_UNITS = 8.0   # 4 ulp: covers pam_ftc_tanhf (< 2 ulp) and pam_ftc_expm1f (< 1 ulp on x <= 0), both exhaustive
 
 _OPS = {getattr(ca, k): k[3:] for k in dir(ca) if k.startswith("OP_")}
 

@@ -29,7 +29,9 @@ FORBIDDEN_CALLS = {"malloc", "calloc", "realloc", "free", "printf", "fprintf", "
 # nm types of writable data: initialised (D d), zero-initialised (B b), common (C),
 # small initialised/zero data on some targets (G g S s).
 DATA_TYPES = set("DdBbCGgSs")
-FLOAT_LIBM = {"tanhf", "sqrtf", "fabsf", "expm1f", "expf"}
+# libm symbols the single build may reference: tanh and expm1 are its own (pam_ftc_tanhf, pam_ftc_expm1f),
+# whose bits do not depend on the target's libm
+FLOAT_LIBM = {"sqrtf", "fabsf"}
 DOUBLE_LIBM = {"tanh", "sqrt", "fabs", "exp", "expm1", "pow", "log", "log1p", "sin", "cos",
                "tan", "atan", "atan2", "cosh", "sinh", "fmod", "floor", "ceil", "hypot",
                "fmax", "fmin", "copysign"}
