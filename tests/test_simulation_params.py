@@ -92,7 +92,8 @@ def test_short_horizon_500hz_chatters(tmp_path):
     assert res.returncode == 0, res.stderr[-2000:]
     expected = sorted(f"{n}.{e}" for n in NAMES for e in ("png", "svg"))
     assert sorted(p.name for p in (out / "figures").iterdir()) == expected
-    assert sorted(p.name for p in out.iterdir()) == ["figures", "summary.json", "summary.md"]   # no temp left
+    # no temp left; sil-cache: the compiled controller, kept inside an explicit --out
+    assert sorted(p.name for p in out.iterdir()) == ["figures", "sil-cache", "summary.json", "summary.md"]
     s = json.loads((out / "summary.json").read_text())
     assert s["horizon"] == 0.5 and s["runs"][0]["sampled"]["samples"] == 250
     ch = s["runs"][0]["sampled"]["chattering"]
