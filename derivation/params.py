@@ -163,9 +163,21 @@ class Simulation:
 
 @dataclass(frozen=True)
 class Controller:
-    """Variant of the law: regressor 'paper' | 'reference', discretization 'euler' | 'exact'."""
+    """Variant of the law: regressor 'paper' | 'reference', discretization 'euler' | 'exact',
+    robust 'paper' | 'sampled' (eq 20's width eps_v, or widened for the sampled loop up to eps_w)."""
     regressor: str
     discretization: str
+    robust: str
+    eps_w: float
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """The valves' command range (eqs 2-3): u_l = u0 + c_u u and u_r = u0 - c_u u in [u_l_min, u_l_max];
+    ``saturate``: the generated step limits v to the admissible |u| <= u_max that follows."""
+    u_l_min: float
+    u_l_max: float
+    saturate: bool
 
 
 RHO_PROFILES = ("exponential", "step", "intermittent", "drift")
@@ -215,6 +227,7 @@ class Params:
     disturbance: Disturbance
     simulation: Simulation
     controller: Controller
+    actuator: Actuator
     campaign: Campaign
     path: str
     sha256: str
@@ -280,6 +293,8 @@ _RULES: dict[tuple[str, str], Callable[[Any], str | None]] = {
     ("simulation", "horizon"): _positive,
     ("controller", "regressor"): _one_of("paper", "reference"),
     ("controller", "discretization"): _one_of("euler", "exact"),
+    ("controller", "robust"): _one_of("paper", "sampled"),
+    ("controller", "eps_w"): _nonnegative,
     ("campaign", "seed"): _seed,
     ("campaign", "scenarios"): lambda v: None if 1 <= v <= SCENARIOS_MAX else f"must be in [1, {SCENARIOS_MAX}]",
     ("campaign", "substeps"): lambda v: None if 1 <= v <= 1000 else "must be in [1, 1000]",
@@ -302,7 +317,7 @@ _SINGLE = {("gains", k) for k in _GAINS} | {("simulation", "ts"), ("initial", "p
 _SECTIONS = {
     "scenario": Scenario, "physical": Physical, "gains": Gains, "initial": Initial, "reference": Reference,
     "fault": Fault, "disturbance": Disturbance, "simulation": Simulation, "controller": Controller,
-    "campaign": Campaign,
+    "actuator": Actuator, "campaign": Campaign,
 }
 
 
@@ -373,7 +388,12 @@ def _section(name: str, raw: dict[str, Any], path: Path) -> Any:
 
 def _cross_checks(s: dict[str, Any], path: Path) -> None:
     """Rules that relate keys of different sections."""
-    fault, sim, camp = s["fault"], s["simulation"], s["campaign"]
+    fault, sim, camp, act, ph = s["fault"], s["simulation"], s["campaign"], s["actuator"], s["physical"]
+    if not act.u_l_min < act.u_l_max:
+        raise ParamsError("actuator.u_l_min", act.u_l_min, f"must be < actuator.u_l_max = {act.u_l_max!r}", path)
+    if not act.u_l_min < ph.u0 < act.u_l_max:
+        raise ParamsError("physical.u0", ph.u0, f"the valves' bias must lie inside the range ({act.u_l_min!r}, "
+                                                f"{act.u_l_max!r}) of [actuator]", path)
     if fault.rho_min > min(fault.rho_inf, fault.rho_inf + fault.rho_amp):
         raise ParamsError("fault.rho_min", fault.rho_min,
                           "must not exceed inf rho(t) = min(rho_inf, rho_inf + rho_amp)", path)

@@ -16,7 +16,7 @@ import numpy as np
 from codegen.emit import render_tree, tree_digest, write_tree
 from codegen.functions import plant_rhs, plant_sample_step
 from codegen.loader import STATUS, CController
-from derivation.params import Controller, Params
+from derivation.params import Params
 
 ROOT = Path(__file__).resolve().parent.parent
 BUILD = ROOT / "build" / "sil"
@@ -26,8 +26,8 @@ FOLDER = {"double": "c", "single": "c_f32"}
 def variant(params: Params, regressor: str | None = None, discretization: str | None = None) -> Params:
     """The params with the controller variant replaced (None keeps the file's choice)."""
     c = params.controller
-    return dataclasses.replace(params, controller=Controller(regressor or c.regressor,
-                                                             discretization or c.discretization))
+    return dataclasses.replace(params, controller=dataclasses.replace(
+        c, regressor=regressor or c.regressor, discretization=discretization or c.discretization))
 
 
 def controller_library(params: Params, precision: str = "double", cflags: tuple[str, ...] = (),
