@@ -11,7 +11,7 @@ import sympy as sp
 from . import symbols as S
 from .checks import Check, Context, check, compare, scenario_eq, tex
 from .cli import ROOT
-from .control_law import control_law
+from .actuator import feedforward_along_reference, start_command
 from .model import eq2_3_valve_voltages, eq4_contraction_ratios
 from .params import Params
 from .scenario import physical_subs, rho_of_t
@@ -152,11 +152,7 @@ def section5_plausibility(ctx: Context):
                     corrected="" if inside else rf"|\theta| \leq l_0/(2r) = {theta_max:.6g}\ \mathrm{{rad}}")
     # valve voltages: pressures are >= 0 only if u_l, u_r >= 0, i.e. |u| <= u0/c_u
     u_max = ph.u0 / ph.c_u
-    tt = np.linspace(0.0, 2.0 / max(ref.omega_over_pi, 1e-12), 20_001)
-    xd, xd_dot = ref.amplitude * np.cos(ref.omega * tt), -ref.amplitude * ref.omega * np.sin(ref.omega * tt)
-    xd_ddot = -ref.omega**2 * xd
-    d_s = prm.disturbance.a_sin * np.sin(xd) * xd_dot + prm.disturbance.a_sgn * np.sign(xd * xd_dot)
-    u_ff = (xd_ddot - val.omega1 * xd - d_s) / val.omega2          # (7) on the reference, rho v + phi = u
+    u_ff = feedforward_along_reference(prm, val.omega1, val.omega2)   # (7) on the reference, rho v + phi = u
     ok_ff = bool(np.max(np.abs(u_ff)) <= u_max)
     yield Check(eq, f"the valves can follow the reference y_d = {yd_text(prm)}: u_l, u_r >= 0 (non-negative pressure)",
                 "verified" if ok_ff else "erratum",
@@ -164,19 +160,13 @@ def section5_plausibility(ctx: Context):
                 f"u_l = u0 + c_u u >= 0 and u_r = u0 - c_u u >= 0 allow |u| <= u0/c_u = {u_max:.4g} V",
                 r"u_l, u_r \geq 0", rf"\max|u_{{ff}}| = {float(np.max(np.abs(u_ff))):.4g}\ \mathrm{{V}}",
                 corrected="" if ok_ff else rf"|u| \leq u_0/c_u = {u_max:.4g}\ \mathrm{{V}}")
-    law = control_law(prm.controller.regressor)
-    g = prm.gains
-    inputs = {S.x1: prm.initial.x1, S.x2: prm.initial.x2, S.x1d: ref.amplitude, S.x2d: 0.0,
-              S.x2d_dot: -ref.amplitude * ref.omega**2, S.lambda_s: g.lambda_s, S.gamma0: g.gamma0,
-              S.eps_v: g.eps_v, **dict(zip(S.p_hat, prm.initial.p_hat)), **dict(zip(S.g_hat, prm.initial.g_hat))}
-    v0 = float(law.v.subs(inputs))
-    u0_val = rho_of_t(prm, 0.0) * v0 + val.phi
+    s0, v0, u0_val = start_command(prm, val.phi)
     u_l, u_r = (float(e.subs(sub).subs(S.u, u0_val)) for e in eq2_3_valve_voltages())
     ok0 = min(u_l, u_r) >= 0
     which = "the paper's Section 5" if prm.scenario.paper_section5 else "this scenario"
     yield Check(eq, f"the valve voltages at t = 0 (x1 = {_g(prm.initial.x1)} rad, x2 = {_g(prm.initial.x2)} rad/s) "
                 "are physical (u_l, u_r >= 0)", "verified" if ok0 else "erratum",
-                f"s(0) = {float(law.s.subs(inputs)):.6g}, v(0) = {v0:.6g}, u(0) = rho(0) v(0) + phi = {u0_val:.6g}, "
+                f"s(0) = {s0:.6g}, v(0) = {v0:.6g}, u(0) = rho(0) v(0) + phi = {u0_val:.6g}, "
                 f"so u_l = {u_l:.6g} V, u_r = {u_r:.6g} V"
                 + ("" if ok0 else f"; {which} is a simulation of the linear model (7), not of a realizable PAM joint"),
                 r"u_l(0), u_r(0)", rf"u_l(0) = {u_l:.4g},\ u_r(0) = {u_r:.4g}",
