@@ -94,7 +94,7 @@ class Outcome:
 
 def run_all(ctx: Context) -> Outcome:
     """Run every registered check; a check that raises is a failure to evaluate, not an erratum."""
-    from . import checks_model, checks_proof, checks_section5, checks_actuator  # noqa: F401  (registers the checks)
+    from . import checks_model, checks_proof, checks_section5, checks_actuator, checks_sampled  # noqa: F401  (registers the checks)
     out = Outcome()
     for fn in REGISTRY:
         try:

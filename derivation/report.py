@@ -10,6 +10,7 @@ from pathlib import Path
 
 from .checks import Check, Context
 from .params import Params
+from .sampled import sampled_loop_values
 from .scenario import ScenarioValues
 
 # Every entry of report.json's "values", with its meaning and unit (documented in report.md).
@@ -74,6 +75,7 @@ def values_dict(ctx: Context) -> dict:
            "kappa": v.kappa, "kappa_printed": 0.2785, "beta": v.beta, "phi": v.phi, "regressor": regressor}
     out.update(_bound_dict(v.bounds[regressor]))
     out["bounds"] = {k: _bound_dict(b) for k, b in sorted(v.bounds.items())}
+    out["sampled_loop"] = sampled_loop_values(ctx.params, v).as_dict()
     return out
 
 
@@ -98,6 +100,44 @@ def _cell(text: str) -> str:
 
 def _math(latex: str) -> str:
     return f"${latex}$" if latex else ""
+
+
+def sampled_loop_section(sl: dict) -> list[str]:
+    """## Sampled loop: the sample-rate condition of the firmware step for this file (checks "Sampled loop",
+    "Lemma 1 (eps_s)", "Theorem 1 (sampled)"); the same numbers are report.json's values["sampled_loop"]."""
+    def num(x) -> str:
+        return "undefined" if x is None else _fmt(x)
+    lines = [
+        "", "## Sampled loop (firmware step at ts)", "",
+        f"The step runs every $t_s$ = {num(sl['ts'])} s with $v$ held (zero-order hold). Linearized at $s = 0$, "
+        "one sample contracts $s$ without a sign flip, for every $\\rho \\in [\\rho_{\\min}, \\bar\\rho]$, iff "
+        "$t_s b(\\gamma_0 + (\\hat{\\mathcal{G}}^Tw)^2/\\varepsilon) \\leq 1$ with $b = \\bar\\rho\\omega_2$; "
+        "$\\varepsilon = \\varepsilon_v$ for `robust = \"paper\"`, $\\varepsilon_s = \\varepsilon_v + "
+        "\\min(2t_sb(\\hat{\\mathcal{G}}^Tw)^2, \\varepsilon_w)$ for `robust = \"sampled\"` "
+        f"(this file: `robust = \"{sl['robust']}\"`, $\\varepsilon_w$ = {num(sl['eps_w'])} V^2). "
+        "Numbers in report.json under `sampled_loop`.",
+        "", "| key | value | meaning | unit |", "|---|---|---|---|",
+        f"| `b` | {num(sl['b'])} | $\\bar\\rho\\omega_2$, $\\bar\\rho$ = `rho_bar` = {num(sl['rho_bar'])} | 1/(V s^2) |",
+        f"| `ts_b_gamma0` | {num(sl['ts_b_gamma0'])} | $t_sb\\gamma_0$, the feedback's share of the loop gain | 1 |",
+        f"| `sampled_condition_holds` | {'yes' if sl['sampled_condition_holds'] else 'no'} | $t_sb\\gamma_0 \\leq 1/2$: "
+        "the widening alone keeps the condition up to `g_cap` and on to `g_crit_sampled` | |",
+        f"| `g_crit` | {num(sl['g_crit'])} | largest $|\\hat{{\\mathcal{{G}}}}^Tw|$ for `robust = \"paper\"` "
+        f"($\\varepsilon_v$ = {num(sl['eps_v'])} V^2) | V |",
+        f"| `g_cap` | {num(sl['g_cap'])} | where $2t_sb(\\hat{{\\mathcal{{G}}}}^Tw)^2$ reaches $\\varepsilon_w$ | V |",
+        f"| `g_crit_sampled` | {num(sl['g_crit_sampled'])} | largest $|\\hat{{\\mathcal{{G}}}}^Tw|$ for `robust = \"sampled\"` | V |",
+        "", "Largest $t_s$ and smallest $\\varepsilon_v$ (`robust = \"paper\"`) at $g = |\\hat{\\mathcal{G}}^Tw|$ = "
+        "`g_crit` times 1 (the file's own $t_s$, $\\varepsilon_v$) and 10 (`at_g`):",
+        "", "| g / g_crit | g [V] | ts_max [s] | eps_v_min [V^2] |", "|---|---|---|---|",
+    ]
+    lines += [f"| {r['g_over_g_crit']} | {num(r['g'])} | {num(r['ts_max'])} | {num(r['eps_v_min'])} |" for r in sl["at_g"]]
+    lines += ["", "Theorem 1 with each variant (`bounds`): $\\mu_{2,s} = \\mu_2 + \\kappa\\varepsilon_w$, $\\mu_1$ unchanged.",
+              "", "| regressor | mu2 (paper) | bound (23) (paper) | mu2 (sampled) | bound (23) (sampled) |",
+              "|---|---|---|---|---|"]
+    lines += [f"| {reg} | {num(b['mu2'])} | {num(b['s_bound'])} | {num(b['mu2_sampled'])} | {num(b['s_bound_sampled'])} |"
+              for reg, b in sl["bounds"].items()]
+    if sl["null_reasons"]:
+        lines += [""] + [f"- `{k}` is null: {_cell(why)}" for k, why in sl["null_reasons"].items()]
+    return lines
 
 
 def report_md(ctx: Context, checks: list[Check]) -> str:
@@ -140,6 +180,7 @@ def report_md(ctx: Context, checks: list[Check]) -> str:
               "|---|---|---|---|---|---|"]
     for reg, b in vals["bounds"].items():
         lines.append(f"| {reg} | " + " | ".join(_fmt(b[k]) for k in ("lambda0", "mu1", "mu2", "s_bound", "s_bound_printed")) + " |")
+    lines += sampled_loop_section(vals["sampled_loop"])
     lines += ["", "## Errata", "", "| eq | printed | corrected | explanation |", "|---|---|---|---|"]
     for c in checks:
         if c.status == "erratum":

@@ -90,7 +90,7 @@ def test_other_file_scenario_checks_quote_its_numbers(other_report):
 def test_realizable_sentence_only_on_failure(tmp_path):
     """A start the valves can realize: the t = 0 check is verified and carries no verdict sentence."""
     params = tmp_path / "ok.toml"
-    params.write_text(_text({**OTHER, ("physical", "u0"): "5.0"}))
+    params.write_text(_text({**OTHER, ("physical", "u0"): "5.0", ("actuator", "u_l_max"): "10.0"}))
     _, checks = _checks(params)
     t0 = next(c for c in checks if c.equation == "Scenario" and "at t = 0" in c.claim)
     assert t0.status == "verified", t0.detail
@@ -99,7 +99,9 @@ def test_realizable_sentence_only_on_failure(tmp_path):
 
 def test_paper_keeps_its_printed_errata(outcome):
     ctx, checks = outcome
-    assert len(checks) == 66
+    # the paper's 66 printed claims, 6 valve-limit checks and 15 of the sampled loop (issue 11)
+    assert len(checks) == 87
+    assert sum(c.equation == "Actuator" for c in checks) == 6
     s5 = {c.claim: c for c in checks if c.equation == "Section 5"}
     assert len(s5) == 16 and not any(c.equation == "Scenario" for c in checks)   # two x2d checks share a claim
     assert s5["x_{2,d}(0) = -0.4 pi sin(0.4 pi t)"].corrected == r"x_{2,d}(t) = -0.4\pi\sin(0.4\pi t)"

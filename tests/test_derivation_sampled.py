@@ -1,0 +1,158 @@
+"""The sampled loop (issue 11): its checks hold for both shipped params files, the numbers of the
+paper's file, and the condition's prediction of the chattering window along a SIL run."""
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+import sympy as sp
+
+from conftest import PAPER, ROOT, mutate_params
+
+FESTO = ROOT / "params" / "festo-dmsp20-elbow.toml"
+LABELS = ("Sampled loop", "Lemma 1 (eps_s)", "Theorem 1 (sampled)")
+ASSUMPTIONS = 2    # p_hat's e2 feedback and the slope at s = 0 (sech^2 <= 1)
+
+
+def _run(path):
+    from derivation.checks import Context, run_all
+    from derivation.params import load_params
+    from derivation.scenario import scenario_values
+    params = load_params(path)
+    ctx = Context(params, scenario_values(params))
+    out = run_all(ctx)
+    assert not out.failures, out.failures
+    return ctx, [c for c in out.checks if c.equation in LABELS]
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return _run(PAPER)
+
+
+@pytest.fixture(scope="module")
+def festo():
+    return _run(FESTO)
+
+
+def test_checks_exist_and_hold_for_the_paper(paper):
+    _, checks = paper
+    assert {c.equation for c in checks} == set(LABELS)
+    assert len(checks) == 15
+    assert sum(c.status == "assumption" for c in checks) == ASSUMPTIONS
+    assert all(c.status == "verified" for c in checks if c.status != "assumption"), \
+        [c.claim for c in checks if c.status == "erratum"]
+
+
+def test_checks_hold_for_the_festo_file(festo):
+    _, checks = festo
+    assert len(checks) == 15
+    # its 500 Hz gains give ts b gamma0 = 0.46 <= 1/2: the sampled variant's condition holds
+    assert not [c.claim for c in checks if c.status == "erratum"]
+    assert sum(c.status == "assumption" for c in checks) == ASSUMPTIONS
+
+
+def test_condition_fails_with_a_too_large_gamma0(tmp_path):
+    """gamma0 = 6 at 500 Hz: ts b gamma0 = 0.79 > 1/2, a finding about the file with the largest ts and gamma0."""
+    f = tmp_path / "fast.toml"
+    f.write_text(FESTO.read_text().replace("gamma0   = 3.5", "gamma0   = 6.0"))
+    _, checks = _run(f)
+    errata = [c for c in checks if c.status == "erratum"]
+    assert [c.claim for c in errata] == ["Festo DMSP-20 elbow: the sampled variant's condition ts b gamma0 <= 1/2 holds"]
+    assert "0.78835" in errata[0].detail and "0.00126847" in errata[0].corrected
+
+
+def test_checks_quote_the_files_numbers(paper, festo):
+    for (_, checks), needle in ((paper, "g_crit = 5.56795"), (festo, "g_crit = 0.906734")):
+        assert any(needle in c.detail for c in checks), needle
+    text = " ".join(c.claim + c.detail + c.paper + c.derived + c.corrected for c in festo[1])
+    for paper_only in ("Section 5", "not printed", "kg cm", "0.4 pi", "ts = 0.001 s", "5.56795"):
+        assert paper_only not in text, paper_only
+
+
+def test_paper_numbers(paper):
+    from derivation.sampled import sampled_loop_values, ts_max_of
+    ctx, _ = paper
+    sl = sampled_loop_values(ctx.params, ctx.values)
+    assert sl.rho_bar == 1.0 and sl.b == pytest.approx(3.1248, rel=1e-12)
+    assert sl.b == pytest.approx(ctx.values.omega2, rel=1e-15)
+    expected = math.sqrt(0.1 * (1 / (0.001 * 3.1248) - 10))
+    assert sl.g_crit == pytest.approx(expected, rel=1e-12) and sl.g_crit == pytest.approx(5.57, abs=0.005)
+    assert sl.ts_b_gamma0 == pytest.approx(0.031248) and sl.sampled_condition_holds
+    assert ts_max_of(sl.b, 10.0, 0.1, sl.g_crit) == pytest.approx(0.001, rel=1e-12)
+    assert sl.g_cap < sl.g_crit_sampled   # the cap is reached before the sampled variant's limit
+    for reg, b in sl.bounds.items():
+        assert b["mu2_sampled"] - b["mu2"] == pytest.approx(float(sp.LambertW(sp.exp(-1))) * 50.0, rel=1e-12), reg
+        assert b["s_bound_sampled"] > b["s_bound"]
+
+
+def test_derived_forms():
+    from derivation import symbols as S
+    from derivation.control_law import TS
+    from derivation.sampled import (B_GAIN, G_W, K_SLOPE, eq8_9_error_dynamics, g_crit,
+                                    leading_fast_eigenvalue, robust_slope)
+    dyn = eq8_9_error_dynamics()
+    assert dyn.A == sp.Matrix([[-S.lambda_s, 1], [S.omega1 - S.lambda_s**2, S.lambda_s]])
+    assert dyn.B == sp.Matrix([0, S.rho * S.omega2])
+    assert sp.simplify(leading_fast_eigenvalue() - (1 - TS * S.rho * S.omega2 * K_SLOPE)) == 0
+    assert sp.simplify(robust_slope() - (S.gamma0 + G_W**2 / S.eps_v)) == 0
+    assert sp.simplify(g_crit()**2 - S.eps_v * (1 / (TS * B_GAIN) - S.gamma0)) == 0
+
+
+def test_a_file_beyond_the_condition_reports_nulls(tmp_path):
+    """ts b gamma0 > 1: no g satisfies the condition; the check says so and report.json holds nulls."""
+    from derivation.report import values_dict
+    path = tmp_path / "fast-gain.toml"
+    path.write_text(mutate_params("gains", "gamma0", "400.0"))
+    ctx, checks = _run(path)
+    row = next(c for c in checks if "keeps one sample contractive" in c.claim)
+    assert row.status == "erratum" and "> 1" in row.detail
+    sl = values_dict(ctx)["sampled_loop"]
+    assert sl["g_crit"] is None and sl["g_crit_sampled"] is None and sl["at_g"] == []
+    assert "g_crit" in sl["null_reasons"]
+    json.dumps(sl, allow_nan=False)
+
+
+def test_report_json_holds_the_sampled_loop(paper):
+    from derivation.report import report_md, values_dict
+    ctx, _ = paper
+    sl = values_dict(ctx)["sampled_loop"]
+    json.dumps(sl, allow_nan=False)
+    assert set(sl["bounds"]) == {"paper", "reference"} and [r["g_over_g_crit"] for r in sl["at_g"]] == [1, 10]
+    md = report_md(ctx, [])
+    assert "## Sampled loop (firmware step at ts)" in md and "`sampled_loop`" in md and "| `g_crit` | 5.56795 |" in md
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    from derivation.params import load_params
+    from simulation.sil import run_sil
+    params = load_params(PAPER)
+    return params, run_sil(params, "double", "linear", horizon=1.0)
+
+
+def test_prediction_overlaps_the_observed_chattering(paper_run):
+    from simulation.metrics import chattering
+    from simulation.sampled_condition import predicted_chattering
+    params, run = paper_run
+    pred, seen = predicted_chattering(params, run), chattering(run)
+    assert seen["alternations"] > 0 and pred["samples"] > 0
+    # measured: predicted 0.004-0.269 s (266 samples), observed 0.024-0.24 s (194 alternations)
+    assert pred["from_s"] <= seen["until_s"] and seen["from_s"] <= pred["until_s"]
+    assert pred["from_s"] <= seen["from_s"] and pred["until_s"] >= seen["until_s"]
+    assert pred["max_gain"] > 100 and pred["width"] == "eps_v"
+
+
+def test_sampled_width_caps_the_gain_along_the_same_trajectory(paper_run):
+    """With eps_s the formula gives ts rho omega2 (gamma0 + g^2/eps_s) < ts b gamma0 + 1/2 below the cap."""
+    import dataclasses
+    from derivation.sampled import sampled_loop_values
+    from derivation.scenario import scenario_values
+    from simulation.sampled_condition import predicted_chattering
+    params, run = paper_run
+    sampled = dataclasses.replace(params, controller=dataclasses.replace(params.controller, robust="sampled"))
+    pred = predicted_chattering(sampled, run)
+    sl = sampled_loop_values(params, scenario_values(params))
+    assert pred["width"] == "eps_s" and pred["max_g_w"] < sl.g_cap
+    assert pred["samples"] == 0 and pred["max_gain"] < sl.ts_b_gamma0 + 0.5
