@@ -5,14 +5,19 @@
 plant (7) integrated with RK4 between controller samples (ts from the params file), the generated
 controller stepping all scenarios of a batch in one C call — on a Dask cluster (a LocalCluster in
 this process by default, or --scheduler tcp://HOST:PORT), and reports per scenario lim sup |s|
-against that scenario's Theorem 1 bound (23), RMS and max |e1| over [T/2, T], max |v| and
-divergence. A diverging scenario is a finding in the results, not a failure of the run.
+against that scenario's Theorem 1 bound (23), RMS and max |e1| over [T/2, T], max |v|, divergence,
+chattering samples (simulation.metrics.chattering, counted in the C kernel) and saturated samples
+(|v| at the generated file's valve limit PAM_FTC_V_MAX). Both robust terms of eq (20) run by default
+(--robust): 'paper' against its bound (23), 'sampled' against (23) with kappa (eps_v + eps_w) in
+place of kappa eps_v in mu2 (31), the widening's cap. A diverging scenario is a finding in the
+results, not a failure of the run.
 """
 from __future__ import annotations
 
 import argparse
 import csv
 import ctypes
+import dataclasses
 import functools
 import hashlib
 import io
@@ -32,17 +37,20 @@ from tqdm import tqdm
 
 from derivation import cli
 from derivation import symbols as S
+from derivation.lyapunov import eq31_mu, lemma1_kappa
 from derivation.model import eq7_state_space
 from derivation.params import DEFAULT_PARAMS, PHI_PROFILES, RHO_PROFILES, SCENARIOS_MAX, ParamsError, load_params
 from derivation.report import write_atomic
-from derivation.scenario import eq14_lambdas_of, scenario_values, section5_disturbance, theorem1_s_bound
+from derivation.scenario import eq14_lambdas_of, scenario_values, section5_disturbance, theorem1_p
 
+from .metrics import JUMP
 from .sil import controller_library, variant
 
 ROOT = Path(__file__).resolve().parent.parent
 KERNEL_C = Path(__file__).resolve().parent / "csrc" / "pam_ftc_batch.c"
 COLUMNS = ["id", "rho_profile", "phi_profile", "dist_scale", "x1_0", "x2_0", "omega", "amplitude", "limsup_s",
-           "bound_s", "outside_bound", "rms_e1", "max_e1", "max_v", "diverged"]
+           "bound_s", "outside_bound", "rms_e1", "max_e1", "max_v", "diverged", "robust", "chattering", "saturated"]
+ROBUST = ("paper", "sampled")
 TABLE_MAX = 25_000_000   # values of the 'piecewise' phi table (N x columns), 200 MB of doubles
 WORKERS_MAX = 64
 TOOL = "python -m simulation.campaign"
@@ -131,6 +139,37 @@ def phi_of(sc: dict, t: np.ndarray, phi_max: float, phi_period: float) -> np.nda
 
 
 BLOCK = 250   # samples whose fault values are evaluated in one vectorized call
+ACC = 8       # accumulators per scenario of the C kernel (its acc layout)
+
+
+def robust_variant(params, regressor: str, robust: str | None = None):
+    """The params with the regressor and the robust term of eq (20) replaced (None keeps the file's)."""
+    params = variant(params, regressor)
+    return dataclasses.replace(params, controller=dataclasses.replace(
+        params.controller, robust=robust or params.controller.robust))
+
+
+def v_limit(params) -> float:
+    """The generated file's PAM_FTC_V_MAX, u_max = min(u0 - u_l_min, u_l_max - u0)/c_u (the same float
+    arithmetic as the generator), or inf when [actuator] saturate is false (no sample counts)."""
+    ph, act = params.physical, params.actuator
+    return min(ph.u0 - act.u_l_min, act.u_l_max - ph.u0) / ph.c_u if act.saturate else math.inf
+
+
+def robust_width(params) -> float:
+    """The width in Lemma 1's kappa * width of mu2 (31): eps_v for robust 'paper'; eps_v + eps_w for
+    'sampled', whose width eps_s = eps_v + min(2 ts b (G_hat^T w)^2, eps_w) never exceeds it."""
+    c, eps_v = params.controller, params.gains.eps_v
+    return eps_v + c.eps_w if c.robust == "sampled" else eps_v
+
+
+def s_bound(eta, omega1, gains, lam, beta, regressor: str, width: float):
+    """Theorem 1's bound (23) sqrt(2 eta mu2/mu1), mu1 and mu2 of (31) (derived form) with kappa * width
+    in place of kappa eps_v, for arrays of scenarios; width = eps_v is derivation.scenario.theorem1_s_bound."""
+    p, G = theorem1_p(eta, omega1, gains.lambda_s, regressor), (*lam, beta)
+    mu1, mu2 = eq31_mu(eta, gains.gamma0, gains.gamma1, gains.gamma2, gains.h1, gains.h2, width,
+                       sum(x * x for x in p), sum(x * x for x in G), float(lemma1_kappa()))
+    return np.sqrt(2 * eta * mu2 / mu1)
 
 
 def _slice(sc: dict, idx: slice) -> dict:
@@ -150,8 +189,9 @@ def plant_function(params) -> ca.Function:
     return ca.Function("pam_ftc_plant_x2dot", list(sx.values()), [tr(expr)], list(sx), ["x2_dot"])
 
 
-def campaign_library(params, regressor: str):
-    """The generated controller + the generated plant + the C kernel, compiled once per variant."""
+def campaign_library(params, regressor: str, robust: str | None = None):
+    """The generated controller + the generated plant + the C kernel, compiled once per variant
+    (regressor, robust term; None keeps the file's robust term)."""
     from codegen.emit import function_source
     src = function_source(plant_function(params), "pam_ftc_plant_x2dot")
     plant_c = ROOT / "build" / "campaign" / "src" / f"plant_{hashlib.sha256(src.encode()).hexdigest()[:16]}.c"
@@ -160,11 +200,12 @@ def campaign_library(params, regressor: str):
         tmp = plant_c.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(src)
         os.replace(tmp, plant_c)
-    ctl = controller_library(variant(params, regressor), "double", extra_sources=(KERNEL_C, plant_c))
+    ctl = controller_library(robust_variant(params, regressor, robust), "double", extra_sources=(KERNEL_C, plant_c))
     fn = ctl.lib.pam_ftc_sim_block
     dp, ip = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
     sz = ctypes.c_size_t
-    fn.argtypes = [sz, sz, sz, ctypes.c_double, sz, sz, ctypes.POINTER(ctl.Gains), dp, dp, ip, dp, dp, dp, dp, dp]
+    fn.argtypes = [sz, sz, sz, ctypes.c_double, sz, sz, ctypes.c_double, ctypes.c_double, ctypes.POINTER(ctl.Gains),
+                   dp, dp, ip, dp, dp, dp, dp, dp]
     fn.restype = ctypes.c_int
     return ctl, fn
 
@@ -175,18 +216,19 @@ def _ptr(a: np.ndarray, kind=ctypes.c_double):
 
 
 @functools.lru_cache(maxsize=8)
-def _setup(params_path: str, regressor: str):
+def _setup(params_path: str, regressor: str, robust: str | None):
     """Per process (each Dask worker keeps it across tasks): params, derived values, compiled library."""
-    params = variant(load_params(params_path), regressor)
+    params = robust_variant(load_params(params_path), regressor, robust)
     return (params, scenario_values(params), *campaign_library(params, regressor))
 
 
-def run_batch(params_path: str, sc: dict, regressor: str, record: bool = False) -> dict:
+def run_batch(params_path: str, sc: dict, regressor: str, record: bool = False, robust: str | None = None) -> dict:
     """Closed loops of a batch of scenarios; runs in a Dask worker (compiles or reuses the C library).
 
-    With record=True the loop is advanced one sample per C call and x1, y_d, v are kept (for plots).
+    robust: the robust term of eq (20), 'paper' or 'sampled' (None: the file's). With record=True the
+    loop is advanced one sample per C call and x1, y_d and v (NaN once diverged) are kept (for plots).
     """
-    params, vals, ctl, block_fn = _setup(params_path, regressor)
+    params, vals, ctl, block_fn = _setup(params_path, regressor, robust)
     c, ts, g = params.campaign, params.simulation.ts, params.gains
     n, steps, h = len(sc["id"]), round(c.horizon / ts), ts / c.substeps
     k_window = min(int(math.ceil(steps / 2)), steps - 1)     # [T/2, T]: at least the last sample
@@ -195,12 +237,13 @@ def run_batch(params_path: str, sc: dict, regressor: str, record: bool = False) 
     state[:, :3], state[:, 3:] = params.initial.p_hat, params.initial.g_hat
     x = np.ascontiguousarray(np.stack([sc["x1_0"], sc["x2_0"]], axis=1), dtype=float)
     alive = np.ones(n, dtype=np.int32)
-    acc = np.zeros((n, 4))
+    acc = np.zeros((n, ACC))
+    v_max = v_limit(params)
     a_sin, a_sgn = params.disturbance.a_sin * sc["dist_scale"], params.disturbance.a_sgn * sc["dist_scale"]
     dist = np.ascontiguousarray(np.stack([a_sin, a_sgn], axis=1))
     w, amp = sc["omega"], sc["amplitude"]
     block = 1 if record else BLOCK
-    traj = {"t": [], "x1": [], "yd": []} if record else None
+    traj = {"t": [], "x1": [], "yd": [], "v": []} if record else None
     for k0 in range(0, steps, block):
         kk = np.arange(k0, min(k0 + block, steps))
         t = (kk * ts)[:, None]
@@ -213,31 +256,38 @@ def run_batch(params_path: str, sc: dict, regressor: str, record: bool = False) 
         if record:
             traj["t"].append(k0 * ts), traj["yd"].append(ref[0, 0].copy())
             traj["x1"].append(np.where(alive.astype(bool), x[:, 0], np.nan))     # a diverged loop ends its line
-        block_fn(n, len(kk), c.substeps, ts, k0, k_window, ctypes.byref(gains), _ptr(state), _ptr(x),
+        block_fn(n, len(kk), c.substeps, ts, k0, k_window, v_max, JUMP, ctypes.byref(gains), _ptr(state), _ptr(x),
                  _ptr(alive, ctypes.c_int), _ptr(acc), _ptr(ref), _ptr(rho), _ptr(phi), _ptr(dist))
+        if record:   # acc[:, 6] holds the v this sample gave every scenario still alive
+            traj["v"].append(np.where(alive.astype(bool), acc[:, 6], np.nan))
     eta = c.rho_min * vals.omega2
     lam = eq14_lambdas_of(c.phi_max, c.rho_min, a_sin, a_sgn, eta, amp, w, regressor)
-    bound = theorem1_s_bound(eta, vals.omega1, g, lam, (1.0 - c.rho_min) / c.rho_min, regressor)
+    bound = s_bound(eta, vals.omega1, g, lam, (1.0 - c.rho_min) / c.rho_min, regressor, robust_width(params))
     ok = alive.astype(bool)
     res = {"id": sc["id"], "rho_profile": np.array(RHO_PROFILES)[sc["rho_kind"]],
            "phi_profile": np.array(PHI_PROFILES)[sc["phi_kind"]], "dist_scale": sc["dist_scale"],
            "x1_0": sc["x1_0"], "x2_0": sc["x2_0"], "omega": w, "amplitude": amp, "limsup_s": acc[:, 2],
            "bound_s": bound, "outside_bound": ok & (acc[:, 2] > bound),
-           "rms_e1": np.sqrt(acc[:, 0] / (steps - k_window)), "max_e1": acc[:, 1], "max_v": acc[:, 3], "diverged": ~ok}
+           "rms_e1": np.sqrt(acc[:, 0] / (steps - k_window)), "max_e1": acc[:, 1], "max_v": acc[:, 3], "diverged": ~ok,
+           "robust": np.full(n, params.controller.robust), "chattering": acc[:, 4].astype(np.int64),
+           "saturated": acc[:, 5].astype(np.int64)}
     if record:
         res["trajectory"] = {k: np.array(v) for k, v in traj.items()}
     return res
 
 
 def run_campaign(params_path: Path, regressor: str, n: int | None = None, workers: int | None = None,
-                 scheduler: str | None = None, batch: int | None = None, progress: bool = True) -> dict:
-    """Draw, batch, run on Dask, gather; returns the column arrays sorted by scenario id."""
+                 scheduler: str | None = None, batch: int | None = None, progress: bool = True,
+                 robust: str | None = None) -> dict:
+    """Draw, batch, run on Dask, gather; returns the column arrays sorted by scenario id.
+    robust: the robust term of eq (20) (None: the file's)."""
     from dask.distributed import Client, LocalCluster, as_completed
     params = load_params(params_path)
     check_size(params, params.campaign.scenarios if n is None else n)
     sc = draw(params, n)
     n = len(sc["id"])
-    campaign_library(params, regressor)          # compile once, here, before the workers start
+    robust = robust or params.controller.robust
+    campaign_library(params, regressor, robust)  # compile once, here, before the workers start
     workers = workers or os.cpu_count() or 1
     batch = batch or max(1, math.ceil(n / (2 * workers)))
     chunks = [_slice(sc, slice(i, i + batch)) for i in range(0, n, batch)]
@@ -245,9 +295,10 @@ def run_campaign(params_path: Path, regressor: str, n: int | None = None, worker
                                                   dashboard_address=None, host="127.0.0.1")
     try:
         with Client(scheduler or cluster) as client:
-            futures = [client.submit(run_batch, str(params_path), ch, regressor, pure=False) for ch in chunks]
+            futures = [client.submit(run_batch, str(params_path), ch, regressor, False, robust, pure=False)
+                       for ch in chunks]
             parts = []
-            with tqdm(total=len(futures), desc=f"campaign ({regressor} regressor)", unit="batch",
+            with tqdm(total=len(futures), desc=f"campaign ({regressor} regressor, {robust} robust term)", unit="batch",
                       disable=not progress) as bar:
                 for fut in as_completed(futures):
                     parts.append(fut.result())
@@ -285,12 +336,17 @@ def _stat(fn, x: np.ndarray):
     return v if math.isfinite(v) else None
 
 
-def summarize(cols: dict, seconds: float) -> dict:
-    """Counts and statistics over the live scenarios; None where no live scenario gives a value."""
+def summarize(cols: dict, seconds: float, regressor: str | None = None, robust: str | None = None) -> dict:
+    """One row of the summary (a regressor and a robust term): counts over all scenarios (chattering and
+    saturated: at least one such sample before the end or divergence), statistics over the live ones;
+    None where no live scenario gives a value."""
     n, alive = int(len(cols["id"])), ~cols["diverged"].astype(bool)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = cols["limsup_s"][alive] / cols["bound_s"][alive]
-    return {"scenarios": n, "seconds": seconds, "scenarios_per_s": n / seconds if seconds > 0 else None,
+    return {"regressor": regressor, "robust": robust,
+            "scenarios": n, "seconds": seconds, "scenarios_per_s": n / seconds if seconds > 0 else None,
+            "chattering_scenarios": int(np.count_nonzero(cols["chattering"] >= 1)),
+            "saturated_scenarios": int(np.count_nonzero(cols["saturated"] >= 1)),
             "diverged": int(cols["diverged"].sum()), "outside_bound": int(cols["outside_bound"].sum()),
             "worst_ratio_limsup_to_bound": _stat(np.max, ratio),
             "rms_e1_median": _stat(np.median, cols["rms_e1"][alive]),
@@ -302,32 +358,58 @@ def _fmt(x, spec: str) -> str:
     return "n/a" if x is None else format(x, spec)
 
 
-def summary_md(summary: dict, name: str) -> str:
-    lines = [f"Fault campaign of {name}: lim sup |s| against each scenario's Theorem 1 bound (23).", "",
-             "| regressor | scenarios | s/run | scenarios/s | diverged | outside (23) | worst lim sup s/bound "
-             "| median RMS e1 [rad] | p99 max e1 [rad] | max v [V] |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for reg, s in summary.items():
-        lines.append(f"| {reg} | {s['scenarios']} | {_fmt(s['seconds'], '.1f')} | {_fmt(s['scenarios_per_s'], '.0f')} "
-                     f"| {s['diverged']} | {s['outside_bound']} | {_fmt(s['worst_ratio_limsup_to_bound'], '.3g')} "
+def summary_md(rows: list[dict], name: str, v_max: float = math.inf) -> str:
+    """The table of the rows (one per regressor and robust term) and, for each regressor run with both
+    robust terms, one line comparing them. v_max: the valve limit counted as saturation (inf: none)."""
+    sat = (f"|v| >= PAM_FTC_V_MAX = {v_max:.6g} V" if math.isfinite(v_max)
+           else "not counted, [actuator] saturate = false")
+    lines = [f"Fault campaign of {name}: lim sup |s| against each scenario's Theorem 1 bound (23); for the "
+             "'sampled' robust term, (23) with kappa (eps_v + eps_w) in place of kappa eps_v in mu2 (31). "
+             f"Chattering: v reverses sign on two consecutive samples with jumps > {JUMP:g} V; saturated: {sat}. "
+             "Chattering and saturated scenarios have at least one such sample.", "",
+             "| regressor | robust | scenarios | s/run | scenarios/s | chattering | saturated | diverged "
+             "| outside (23) | worst lim sup s/bound | median RMS e1 [rad] | p99 max e1 [rad] | max v [V] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for s in rows:
+        lines.append(f"| {s['regressor']} | {s['robust']} | {s['scenarios']} | {_fmt(s['seconds'], '.1f')} "
+                     f"| {_fmt(s['scenarios_per_s'], '.0f')} | {s['chattering_scenarios']} "
+                     f"| {s['saturated_scenarios']} | {s['diverged']} | {s['outside_bound']} "
+                     f"| {_fmt(s['worst_ratio_limsup_to_bound'], '.3g')} "
                      f"| {_fmt(s['rms_e1_median'], '.3g')} | {_fmt(s['max_e1_p99'], '.3g')} "
                      f"| {_fmt(s['max_v_max'], '.3g')} |")
+    compared = []
+    for reg in dict.fromkeys(s["regressor"] for s in rows):
+        by = {s["robust"]: s for s in rows if s["regressor"] == reg}
+        if set(ROBUST) <= set(by):
+            p, q = by["paper"], by["sampled"]
+            compared.append(f"- {reg} regressor, sampled: {q['chattering_scenarios']} chattering scenarios against "
+                            f"{p['chattering_scenarios']} (paper), {q['outside_bound']} outside the bound against "
+                            f"{p['outside_bound']}, {q['diverged']} diverged against {p['diverged']}.")
+    if compared:
+        lines += ["", "Both robust terms on the same scenarios:", *compared]
     return "\n".join(lines) + "\n"
 
 
+def label(key: tuple[str, str]) -> str:
+    """A results key (regressor, robust) as the figures write it."""
+    return f"{key[0]} regressor, {key[1]} robust term"
+
+
 def trajectories(params_path: Path, results: dict, worst_k: int = 5) -> dict:
-    """The worst_k live scenarios by max |e1| of each regressor (the first ones if all diverge), recorded:
-    {regressor: (title, ids, trajectory)}."""
+    """The worst_k live scenarios by max |e1| of each (regressor, robust) key of results (the first ones
+    if all diverge), recorded: {key: (title, ids, trajectory)}."""
     params, out = load_params(params_path), {}
-    for reg, cols in results.items():
+    for key, cols in results.items():
         live = np.nonzero(~cols["diverged"])[0]
         if len(live):
             worst = live[np.argsort(cols["max_e1"][live], kind="stable")[-worst_k:]]
-            title = f"{len(worst)} worst scenarios by max |e1| ({reg} regressor)"
+            title = f"{len(worst)} worst scenarios by max |e1| ({label(key)})"
         else:
             worst = np.arange(min(worst_k, len(cols["id"])))
-            title = f"{len(worst)} of {len(cols['id'])} scenarios, all diverged ({reg} regressor)"
+            title = f"{len(worst)} of {len(cols['id'])} scenarios, all diverged ({label(key)})"
         sc = _slice(draw(params, len(cols["id"])), worst)
-        out[reg] = (title, cols["id"][worst], run_batch(str(params_path), sc, reg, record=True)["trajectory"])
+        tr = run_batch(str(params_path), sc, key[0], record=True, robust=key[1])["trajectory"]
+        out[key] = (title, cols["id"][worst], tr)
     return out
 
 
@@ -346,9 +428,9 @@ def plots(results: dict, traj: dict, name: str) -> dict[str, bytes]:
     import matplotlib.pyplot as plt
     figs = {}
     fig, ax = plt.subplots(figsize=(7, 3.6))
-    for reg, cols in results.items():
+    for key, cols in results.items():
         ok = ~cols["diverged"]
-        ax.hist(cols["max_e1"][ok], bins=60, alpha=0.6, label=f"{reg} regressor ({int(ok.sum())} not diverged)")
+        ax.hist(cols["max_e1"][ok], bins=60, alpha=0.5, label=f"{label(key)} ({int(ok.sum())} not diverged)")
     ax.set(xlabel="max |e1| over [T/2, T] [rad]", ylabel="scenarios", title=f"Final tracking error, campaign of {name}")
     ax.legend(fontsize=8)
     figs["hist_final_error.png"] = _png(fig)
@@ -412,6 +494,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: %(default)s)")
     ap.add_argument("--scenarios", type=int, default=None, help="number of scenarios (default: [campaign] scenarios)")
     ap.add_argument("--regressor", choices=["paper", "reference", "both"], default="both")
+    ap.add_argument("--robust", choices=[*ROBUST, "both"], default="both",
+                    help="robust term of eq (20): the paper's, the sampled-safe widening, or both (default)")
     ap.add_argument("--workers", type=int, default=None, help="LocalCluster workers (default: CPU count)")
     ap.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, tcp://HOST:PORT")
     ap.add_argument("--batch", type=int, default=None, help="scenarios per task (default: N/(2 workers))")
@@ -428,17 +512,25 @@ def main(argv: list[str] | None = None) -> int:
     n = params.campaign.scenarios if args.scenarios is None else args.scenarios
     check_size(params, n)
     regs = ["reference", "paper"] if args.regressor == "both" else [args.regressor]
-    results, summary = {}, {}
-    for reg in regs:
-        t0 = time.perf_counter()
-        results[reg] = run_campaign(args.params, reg, n, args.workers, args.scheduler, args.batch, not args.quiet)
-        summary[reg] = summarize(results[reg], time.perf_counter() - t0)
+    robs = list(ROBUST) if args.robust == "both" else [args.robust]
+    results, timed = {}, {}
+    for rob in robs:
+        for reg in regs:
+            t0 = time.perf_counter()
+            results[reg, rob] = run_campaign(args.params, reg, n, args.workers, args.scheduler, args.batch,
+                                             not args.quiet, rob)
+            timed[reg, rob] = time.perf_counter() - t0
+    rows = [summarize(results[reg, rob], timed[reg, rob], reg, rob) for reg in regs for rob in robs]
+    results = {(reg, rob): results[reg, rob] for reg in regs for rob in robs}
     traj = None if args.no_plots else trajectories(args.params, results)
-    md = summary_md(summary, params.scenario.name)
+    v_max = v_limit(params)
+    md = summary_md(rows, params.scenario.name, v_max)
     figs = {} if traj is None else plots(results, traj, params.scenario.name)
-    texts = {f"results_{reg}.csv": csv_text(cols) for reg, cols in results.items()}
+    name = (lambda reg, rob: f"results_{reg}_{rob}.csv") if len(robs) > 1 else (lambda reg, rob: f"results_{reg}.csv")
+    texts = {name(*key): csv_text(cols) for key, cols in results.items()}
     texts["summary.json"] = json.dumps({"params": Path(params.path).name, "scenario": params.scenario.name,
-                                        "regressors": summary, "figures": list(figs)}, indent=2, allow_nan=False) + "\n"
+                                        "jump_v": JUMP, "v_max": v_max if math.isfinite(v_max) else None,
+                                        "rows": rows, "figures": list(figs)}, indent=2, allow_nan=False) + "\n"
     texts["summary.md"] = md
     write_all(out, texts, figs)
     print(md)

@@ -1,4 +1,5 @@
-"""Fault campaigns: reproducible on 1 or 2 Dask workers, Theorem 1 respected, the C kernel right."""
+"""Fault campaigns: reproducible on 1 or 2 Dask workers, Theorem 1 respected, the C kernel right,
+both robust terms compared (chattering and saturated samples counted in the kernel)."""
 from __future__ import annotations
 
 import csv
@@ -9,12 +10,14 @@ import math
 import numpy as np
 import pytest
 
+from codegen.emit import render_tree
 from conftest import PAPER, mutate_params, run_module
 from derivation.params import PHI_PROFILES, RHO_PROFILES, load_params
-from derivation.scenario import phi_value
+from derivation.lyapunov import lemma1_kappa
+from derivation.scenario import phi_value, scenario_values, theorem1_mu, theorem1_p, theorem1_s_bound
 from simulation import campaign
 from simulation.campaign import COLUMNS, draw, phi_of, rho_of, run_batch, run_campaign, summarize as campaign_summary
-from simulation.metrics import summarize
+from simulation.metrics import chattering, summarize
 from simulation.sil import run_sil
 
 N = 50
@@ -69,6 +72,9 @@ def test_kernel_matches_sil_on_the_paper_scenario(paper_params):
     assert res["max_e1"][0] == pytest.approx(sil["max_e1"], rel=1e-9)
     assert res["limsup_s"][0] == pytest.approx(sil["limsup_s"], rel=1e-9)
     assert res["rms_e1"][0] == pytest.approx(sil["rms_e1"], rel=1e-6)   # window of the same samples
+    # the kernel's chattering count is simulation.metrics.chattering of the SIL run (Section 5 chatters)
+    assert res["chattering"][0] == sil["chattering"]["alternations"] > 0
+    assert res["saturated"][0] == 0 and res["robust"][0] == "paper"
 
 
 def test_existing_scheduler_and_cli(tmp_path):
@@ -79,10 +85,25 @@ def test_existing_scheduler_and_cli(tmp_path):
                          cluster.scheduler_address, "--out", str(tmp_path), "--quiet")
     assert res.returncode == 0, res.stderr
     for reg in ("reference", "paper"):
-        rows = list(csv.DictReader(open(tmp_path / f"results_{reg}.csv")))
-        assert len(rows) == 20 and list(rows[0]) == COLUMNS
+        for rob in ("paper", "sampled"):      # --robust both (the default): one file per variant
+            rows = list(csv.DictReader(open(tmp_path / f"results_{reg}_{rob}.csv")))
+            assert len(rows) == 20 and list(rows[0]) == COLUMNS and {r["robust"] for r in rows} == {rob}
+    assert not (tmp_path / "results_paper.csv").exists()
     assert (tmp_path / "hist_final_error.png").read_bytes()[:4] == b"\x89PNG"
-    assert (tmp_path / "worst_trajectories.png").exists() and "| reference |" in (tmp_path / "summary.md").read_text()
+    md = (tmp_path / "summary.md").read_text()
+    assert (tmp_path / "worst_trajectories.png").exists() and "| reference | paper |" in md
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert [(r["regressor"], r["robust"]) for r in summary["rows"]] == [
+        ("reference", "paper"), ("reference", "sampled"), ("paper", "paper"), ("paper", "sampled")]
+    for reg in ("reference", "paper"):
+        by = {r["robust"]: r for r in summary["rows"] if r["regressor"] == reg}
+        line = (f"- {reg} regressor, sampled: {by['sampled']['chattering_scenarios']} chattering scenarios against "
+                f"{by['paper']['chattering_scenarios']} (paper)")
+        assert line in md
+        for rob, r in by.items():
+            rows = list(csv.DictReader(open(tmp_path / f"results_{reg}_{rob}.csv")))
+            assert r["chattering_scenarios"] == sum(int(x["chattering"]) >= 1 for x in rows)
+            assert r["saturated_scenarios"] == 0 == sum(int(x["saturated"]) for x in rows)   # saturate = false
 
 
 def test_bad_campaign_params(tmp_path):
@@ -129,12 +150,14 @@ def test_amplitude_follows_the_file(tmp_path):
         res = run_module("simulation.campaign", "--params", short_file(tmp_path, name, amplitude=amp), "--scenarios",
                          "8", "--workers", "1", "--regressor", "paper", "--no-plots", "--quiet", "--out", str(out))
         assert res.returncode == 0, res.stderr
-        runs[name] = list(csv.DictReader(open(out / "results_paper.csv")))
-        assert list(runs[name][0]) == COLUMNS and len(runs[name]) == 8
-    assert all(float(r["amplitude"]) == 0.3 for r in runs["a03"])
-    assert all(float(r["amplitude"]) == 1.0 for r in runs["a1"])
-    b03, b1 = (np.array([float(r["bound_s"]) for r in runs[k]]) for k in ("a03", "a1"))
-    assert np.all(b03 < b1)       # eq (14): lambda0 grows with A omega^2 for the printed regressor
+        for rob in ("paper", "sampled"):
+            runs[name, rob] = list(csv.DictReader(open(out / f"results_paper_{rob}.csv")))
+            assert list(runs[name, rob][0]) == COLUMNS and len(runs[name, rob]) == 8
+    for rob in ("paper", "sampled"):
+        assert all(float(r["amplitude"]) == 0.3 for r in runs["a03", rob])
+        assert all(float(r["amplitude"]) == 1.0 for r in runs["a1", rob])
+        b03, b1 = (np.array([float(r["bound_s"]) for r in runs[k, rob]]) for k in ("a03", "a1"))
+        assert np.all(b03 < b1)       # eq (14): lambda0 grows with A omega^2 for the printed regressor
     path = short_file(tmp_path, "a03", amplitude="[0.3, 0.3]")
     tr = run_batch(path, {k: v[:2] for k, v in draw(load_params(path), 8).items()}, "paper", record=True)["trajectory"]
     assert tr["yd"][0].tolist() == [0.3, 0.3] and np.abs(tr["yd"]).max() <= 0.3
@@ -188,8 +211,8 @@ def test_all_diverging_campaign_completes(tmp_path):
                      "--scenarios", "8", "--workers", "2", "--quiet", "--out", str(out))
     assert res.returncode == 0, res.stderr
     summary = json.loads((out / "summary.json").read_text())
-    for reg in ("reference", "paper"):
-        s = summary["regressors"][reg]
+    assert len(summary["rows"]) == 4
+    for s in summary["rows"]:
         assert s["scenarios"] == s["diverged"] == 8 and s["outside_bound"] == 0
         assert s["worst_ratio_limsup_to_bound"] is None and s["max_v_max"] is None
     assert "NaN" not in (out / "summary.json").read_text() and "| n/a |" in (out / "summary.md").read_text()
@@ -199,10 +222,11 @@ def test_all_diverging_campaign_completes(tmp_path):
 def test_summary_of_no_scenarios_is_json():
     cols = {k: np.zeros(0) for k in COLUMNS}
     cols["diverged"] = cols["outside_bound"] = np.zeros(0, dtype=bool)
-    s = campaign_summary(cols, 0.0)
+    s = campaign_summary(cols, 0.0, "paper", "sampled")
     assert s["scenarios"] == 0 and s["scenarios_per_s"] is None and s["rms_e1_median"] is None
+    assert s["chattering_scenarios"] == s["saturated_scenarios"] == 0
     json.dumps(s, allow_nan=False)
-    assert "n/a" in campaign.summary_md({"paper": s}, "empty")
+    assert "n/a" in campaign.summary_md([s], "empty") and "| paper | sampled |" in campaign.summary_md([s], "empty")
 
 
 def test_failure_before_writing_writes_nothing(tmp_path, monkeypatch):
@@ -220,3 +244,106 @@ def test_failure_before_writing_writes_nothing(tmp_path, monkeypatch):
     assert campaign.run(["--params", path, "--scenarios", "4", "--out", str(out), "--quiet"]) == 1
     assert calls == ["reference", "paper"] and not out.exists()
     assert math.isfinite(first["bound_s"][0])
+
+
+def test_kernel_chattering_is_the_metric_on_recorded_runs(tmp_path):
+    """Per scenario, the kernel's count (carried across blocks of BLOCK samples) is simulation.metrics.chattering
+    of the v the same kernel recorded one sample per call, also for a run that diverges part way."""
+    path = short_file(tmp_path, horizon="0.6")
+    sc = draw(load_params(path), 12)
+    sc["x1_0"][3] = 40.0                                    # this one diverges after a few samples
+    seen = 0
+    for rob in ("paper", "sampled"):
+        rec = run_batch(path, sc, "paper", record=True, robust=rob)
+        tr = rec["trajectory"]
+        assert tr["v"].shape == (len(tr["t"]), 12)
+        for i in range(12):
+            live = np.isfinite(tr["v"][:, i])
+            assert live.all() != bool(rec["diverged"][i])
+            assert rec["chattering"][i] == chattering({"t": tr["t"][live], "v": tr["v"][live, i]})["alternations"]
+        blocked = run_batch(path, sc, "paper", robust=rob)
+        assert np.array_equal(blocked["chattering"], rec["chattering"])
+        assert np.array_equal(blocked["max_v"], rec["max_v"])
+        seen += int(rec["chattering"].sum())
+    assert rec["diverged"][3] and seen > 0                  # the comparison saw chattering
+
+
+def _robust_runs(path, n=10, regressor="paper"):
+    sc = draw(load_params(path), n)
+    return {rob: run_batch(path, sc, regressor, robust=rob) for rob in ("paper", "sampled")}
+
+
+def test_sampled_bound_widens_by_kappa_eps_w(tmp_path):
+    """robust 'paper' keeps today's bound (23); 'sampled' has kappa (eps_v + eps_w) in mu2, so its bound is
+    larger by exactly 2 eta kappa eps_w / mu1 in the square (mu1 unchanged); eps_w = 0 gives today's."""
+    path = short_file(tmp_path, horizon="0.05")
+    params = load_params(path)
+    c, g = params.campaign, params.gains
+    for reg in ("paper", "reference"):
+        runs = _robust_runs(path, 10, reg)
+        paper, sampled = runs["paper"]["bound_s"], runs["sampled"]["bound_s"]
+        sc = draw(params, 10)
+        eta = c.rho_min * scenario_values(params).omega2
+        d = params.disturbance
+        lam = campaign.eq14_lambdas_of(c.phi_max, c.rho_min, d.a_sin * sc["dist_scale"], d.a_sgn * sc["dist_scale"],
+                                       eta, sc["amplitude"], sc["omega"], reg)
+        beta = (1 - c.rho_min) / c.rho_min
+        omega1 = scenario_values(params).omega1
+        assert np.array_equal(paper, theorem1_s_bound(eta, omega1, g, lam, beta, reg))
+        mu1 = theorem1_mu(eta, g, theorem1_p(eta, omega1, g.lambda_s, reg), (*lam, beta), float(lemma1_kappa()))[0]
+        assert params.controller.eps_w > 0 and np.all(sampled > paper)
+        widening = 2 * eta * float(lemma1_kappa()) * params.controller.eps_w / mu1
+        assert sampled**2 - paper**2 == pytest.approx(widening, rel=1e-9)
+        for rob in ("paper", "sampled"):
+            r = runs[rob]
+            assert np.array_equal(r["outside_bound"], ~r["diverged"] & (r["limsup_s"] > r["bound_s"]))
+    no_w = short_file(tmp_path, "now", horizon="0.05")
+    with open(no_w) as fh:
+        text = fh.read()
+    with open(no_w, "w") as fh:
+        fh.write(text.replace("eps_w = 50.0", "eps_w = 0.0"))
+    assert load_params(no_w).controller.eps_w == 0
+    runs = _robust_runs(no_w, 4)
+    assert np.array_equal(runs["sampled"]["bound_s"], runs["paper"]["bound_s"])
+
+
+def test_saturated_samples(tmp_path):
+    """saturate = false: no sample counts (the limit is inf); saturate = true: the step's output stops at
+    the generated PAM_FTC_V_MAX, and the kernel counts exactly the samples where |v| reaches it."""
+    path = short_file(tmp_path, horizon="0.3")
+    assert campaign.v_limit(load_params(path)) == math.inf
+    for r in _robust_runs(path, 8).values():
+        assert not r["saturated"].any() and r["max_v"].max() > 1.0
+    sat = tmp_path / "sat.toml"       # a valve range wide enough that only the transient saturates
+    with open(path) as fh:
+        sat.write_text(fh.read().replace("saturate = false", "saturate = true")
+                       .replace("u_l_min = 0.0", "u_l_min = -12.0").replace("u_l_max = 1.0", "u_l_max = 20.5"))
+    params = load_params(sat)
+    assert params.actuator.saturate
+    v_max = campaign.v_limit(params)
+    assert v_max == 12.5              # min(0.5 - (-12), 20.5 - 0.5)/1
+    header = render_tree(campaign.robust_variant(params, "paper"))["c/pam_ftc.h"]      # the file the kernel links
+    assert float(header.split("#define PAM_FTC_V_MAX")[1].split()[0]) == v_max
+    sc = draw(params, 8)
+    for rob in ("paper", "sampled"):
+        rec = run_batch(str(sat), sc, "paper", record=True, robust=rob)
+        v = rec["trajectory"]["v"]
+        assert np.nanmax(np.abs(v)) == v_max == rec["max_v"].max()
+        assert np.array_equal(rec["saturated"], np.sum(np.abs(v) >= v_max, axis=0))
+        assert rec["saturated"].max() > 0 and np.all(rec["saturated"] < len(v))
+
+
+def test_one_robust_term_keeps_one_file_per_regressor(tmp_path):
+    out = tmp_path / "out"
+    res = run_module("simulation.campaign", "--params", short_file(tmp_path, horizon="0.2"), "--scenarios", "8",
+                     "--workers", "1", "--regressor", "reference", "--robust", "sampled", "--no-plots", "--quiet",
+                     "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["results_reference.csv", "summary.json", "summary.md"]
+    rows = list(csv.DictReader(open(out / "results_reference.csv")))
+    assert list(rows[0]) == COLUMNS and {r["robust"] for r in rows} == {"sampled"}
+    summary = json.loads((out / "summary.json").read_text())
+    assert [(r["regressor"], r["robust"]) for r in summary["rows"]] == [("reference", "sampled")]
+    assert "Both robust terms" not in (out / "summary.md").read_text()
+    bad = run_module("simulation.campaign", "--robust", "widened", "--out", str(tmp_path / "o"))
+    assert bad.returncode == 2 and "--robust" in bad.stderr and not (tmp_path / "o").exists()

@@ -120,4 +120,5 @@ def test_joint_pil_bit_identical(joint_run):
 
 def test_joint_campaign_counts(joint_run):
     s = json.loads((OUT / "campaign" / "summary.json").read_text())
-    assert {r: v["scenarios"] for r, v in s["regressors"].items()} == {"reference": 40, "paper": 40}
+    assert {(r["regressor"], r["robust"]): r["scenarios"] for r in s["rows"]} == {
+        (reg, rob): 40 for reg in ("reference", "paper") for rob in ("paper", "sampled")}

@@ -66,4 +66,4 @@ def test_edge_file_runs_every_target(tmp_path, capsys, edge):
         assert any(stops), "the diverging file's sampled loops all completed"
         assert "stopped" in md or "diverged" in md
     campaign = json.loads((out / "campaign" / "summary.json").read_text())
-    assert all(r["scenarios"] == 4 for r in campaign["regressors"].values())
+    assert len(campaign["rows"]) == 4 and all(r["scenarios"] == 4 for r in campaign["rows"])

@@ -5,6 +5,7 @@
  * whose right-hand side pam_ftc_plant_x2dot is generated from the derivation's eq (7) by
  * codegen.emit.function_source (inputs x1, x2, u, a_sin, a_sgn; output x2_dot). The faults enter
  * through u = rho v + phi (eq 6), with rho and phi precomputed by Python at every stage time.
+ * v is the step's output, i.e. after the valve limit when the generated file saturates.
  * Not generated: the integration loop and the metric accumulators. */
 #include "pam_ftc.h"
 
@@ -13,13 +14,39 @@
 
 void pam_ftc_plant_x2dot(const double *in, double *out);
 
-/* Metrics per scenario (acc[i*ACC + j]): sum of e1^2 over the window, max |e1| over the window,
- * max |s| over the window, max |v| over the run. */
-#define ACC 4
+/* Metrics per scenario (acc[i*ACC + j]), carried across blocks:
+ *   0 sum of e1^2 over the window       4 chattering samples over the run (see chatter())
+ *   1 max |e1| over the window          5 saturated samples over the run: |v| >= v_max
+ *   2 max |s| over the window           6 the previous sample's v
+ *   3 max |v| over the run              7 0: no previous v, 1: previous v, 2: ... and it reversed */
+#define ACC 8
 
 int pam_ftc_sim_block(size_t n, size_t samples, size_t substeps, double ts, size_t k0, size_t k_window,
-                      const pam_ftc_gains *g, pam_ftc_state *st, double *x, int *alive, double *acc,
-                      const double *ref, const double *rho, const double *phi, const double *dist);
+                      double v_max, double jump, const pam_ftc_gains *g, pam_ftc_state *st, double *x,
+                      int *alive, double *acc, const double *ref, const double *rho, const double *phi,
+                      const double *dist);
+
+static int sgn(double v)
+{
+    return (v > 0) - (v < 0);
+}
+
+/* simulation.metrics.chattering, one sample at a time: v_{k-1} -> v_k reverses when the signs differ
+ * and |v_k - v_{k-1}| > jump; sample k counts when this reversal follows a reversal v_{k-2} -> v_{k-1}
+ * (the metric's index is k - 2, the first of the three alternating samples). */
+static void chatter(double *a, double v, double jump)
+{
+    if (a[7] > 0) {
+        const int rev = sgn(v) != sgn(a[6]) && fabs(v - a[6]) > jump;
+        if (rev && a[7] > 1) {
+            a[4] += 1;
+        }
+        a[7] = rev ? 2 : 1;
+    } else {
+        a[7] = 1;
+    }
+    a[6] = v;
+}
 
 static double x2dot(double x1, double x2, double u, const double *d)
 {
@@ -34,10 +61,13 @@ static double x2dot(double x1, double x2, double u, const double *d)
 }
 
 /* ref: samples x 3 x n (yd, yd_dot, yd_ddot); rho, phi: samples x substeps x 3 x n (at t0, t0 + h/2,
- * t0 + h of each RK4 step); dist: n x 2 (a_sin, a_sgn); x: n x 2. Returns the number of live scenarios. */
+ * t0 + h of each RK4 step); dist: n x 2 (a_sin, a_sgn); x: n x 2; v_max: the generated file's
+ * PAM_FTC_V_MAX (HUGE_VAL when it does not saturate); jump: the chattering metric's jump, V.
+ * Returns the number of live scenarios. */
 int pam_ftc_sim_block(size_t n, size_t samples, size_t substeps, double ts, size_t k0, size_t k_window,
-                      const pam_ftc_gains *g, pam_ftc_state *st, double *x, int *alive, double *acc,
-                      const double *ref, const double *rho, const double *phi, const double *dist)
+                      double v_max, double jump, const pam_ftc_gains *g, pam_ftc_state *st, double *x,
+                      int *alive, double *acc, const double *ref, const double *rho, const double *phi,
+                      const double *dist)
 {
     const double h = ts / (double)substeps;
     size_t k, i, j;
@@ -65,6 +95,10 @@ int pam_ftc_sim_block(size_t n, size_t samples, size_t substeps, double ts, size
             if (fabs(out.v) > ai[3]) {
                 ai[3] = fabs(out.v);
             }
+            if (fabs(out.v) >= v_max) {
+                ai[5] += 1;
+            }
+            chatter(ai, out.v, jump);
             if (k0 + k >= k_window) {
                 ai[0] += e1 * e1;
                 if (fabs(e1) > ai[1]) {
