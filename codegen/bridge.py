@@ -1,6 +1,7 @@
 """SymPy -> CasADi SX: the one translator, so the math of derivation/ is never retyped.
 
-A small tree walker (not lambdify): Piecewise becomes if_else, sign becomes sign, Abs fabs, and
+A small tree walker (not lambdify): Piecewise becomes if_else (an indicator Piecewise((1, c), (0, True))
+the comparison c itself), Min/Max fmin/fmax, sign becomes sign, Abs fabs, and
 every node is memoized, so a subexpression SymPy shares becomes one shared SX node. Anything the
 walker does not know raises :class:`TranslationError` naming the node.
 """
@@ -152,6 +153,9 @@ class Translator:
         return ca.power(base, self(exp))
 
     def _piecewise(self, pieces: list) -> ca.SX:
+        if len(pieces) == 2 and pieces[1][1] == sp.true and {pieces[0][0], pieces[1][0]} == {0, 1}:
+            cond = self(pieces[0][1])          # an indicator: CasADi's comparisons are 0/1 already
+            return cond if pieces[0][0] == 1 else ca.logic_not(cond)
         (value, cond), rest = pieces[0], pieces[1:]
         if cond == sp.true or not rest:
             if cond != sp.true:

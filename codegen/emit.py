@@ -23,8 +23,8 @@ import numpy as np
 from derivation.params import Params
 
 from . import portable_math as pm
-from .certify import Certificate, CertificationError, describe, step_certificate
-from .layout import GAINS, INPUT, OUTPUT, STATE, STEP_INPUTS, STEP_OUTPUTS
+from .certify import Certificate, CertificationError, check_constants, describe, step_certificate
+from .layout import CONSTANTS, GAINS, INPUT, MACROS, OUTPUT, STATE, STEP_INPUTS, STEP_OUTPUTS, Member
 
 GENERATOR_VERSION = "0.1.0"
 TEMPLATES = Path(__file__).resolve().parent / "templates"
@@ -83,11 +83,13 @@ _INPUT_PREFIX = {**{m.name: "in->" for m in INPUT}, **{m.name: "st->" for m in S
 def core_statements(cert: Certificate, prec: Precision) -> list[str]:
     """The whole numeric core as C (no checks): the instructions before tanh, then tanh and the tail.
 
-    Inputs read the API structs (in->, st->, g->); outputs write res[k] in layout.STEP_OUTPUTS order,
-    v last (after tanh), so that nothing computed before the call has to survive it in a register.
+    Inputs read the API structs (in->, st->, g->) and the variant's macros; outputs write res[k] in
+    layout.STEP_OUTPUTS order (then v_raw with saturation), v after tanh, so that nothing computed
+    before the call has to survive it in a register. With saturation, the anti-windup switch goes
+    to the local ``sigma`` and the estimates follow it.
     """
     parts = fast_path_statements(cert, prec)
-    return parts["pre"] + parts["core_post"]
+    return parts["pre"] + parts["core_post"] + parts["core_sigma"]
 
 
 def print_statements(f: ca.Function, prec: Precision, inputs: list[list[str]], output) -> tuple[list[str], list[str]]:
@@ -129,30 +131,71 @@ def print_instruction(f: ca.Function, k: int, prec: Precision, name, inputs, out
     raise NotImplementedError(f"CasADi operation OP_{op} has no C printer in codegen/emit.py")
 
 
-def fast_path_statements(cert: Certificate, prec: Precision) -> dict[str, list[str]]:
-    """The certified fast path (codegen/certify.py) as C, in four parts:
+def res_offsets(cert: Certificate) -> dict[int, int]:
+    """res[] index of the first nonzero of each checked output of the split step (output order)."""
+    out, k = {}, 0
+    for o in cert.checked:
+        out[o] = k
+        k += cert.function.numel_out(o)
+    return out
 
-    pre:  every instruction before tanh, as const declarations; results into res[], tanh's argument
-          into tanh_arg;
-    hi, lo: the instructions after tanh evaluated at tanh = +1 and -1, ending in v_hi and v_lo;
-    post: tanh(tanh_arg) and the same instructions, ending in out->v.
+
+def _split_inputs(cert: Certificate) -> list[list[str | None]]:
+    """C expression of each input of the split step: the API structs, the macros, None for held values."""
+    f = cert.function
+    extra = [[MACROS[f.name_in(i)]] if f.name_in(i) in MACROS else [None] for i in range(len(STEP_INPUTS), f.n_in())]
+    return _lvalues(STEP_INPUTS, _INPUT_PREFIX) + extra
+
+
+def fast_path_statements(cert: Certificate, prec: Precision) -> dict[str, list[str]]:
+    """The certified fast path (codegen/certify.py) as C, in parts:
+
+    pre:  every instruction that depends on neither tanh nor sigma, as const declarations; results
+          into res[], tanh's argument into tanh_arg;
+    hi, lo: the instructions after tanh that the tested results need, at tanh = +1 and -1, ending
+          in v_hi, v_lo (with saturation v_raw_hi, v_raw_lo: the limited v needs no test);
+    on, off: with saturation, the estimates' instructions at sigma = 1 and 0, into
+          p_hat_next_on[] ... g_hat_next_off[];
+    post: tanh(tanh_arg) and the instructions after it, ending in out->v (and sigma);
+    core_post, core_sigma: the same for the unchecked core, into res[] (and sigma).
     """
     f = cert.function
-    offsets = np.cumsum([0] + [m.size for m in STEP_OUTPUTS]).tolist()
-    inputs = _lvalues(STEP_INPUTS, _INPUT_PREFIX) + [[None]]
+    off = res_offsets(cert)
+    inputs = _split_inputs(cert)
     decl = "const pam_ftc_real "
-    res = lambda o, nz: "tanh_arg" if o == cert.tanh_arg_output else f"res[{offsets[o] + nz}]"
-    pre = [print_instruction(f, k, prec, lambda i: f"w{i}", inputs, res, decl)[0] for k in cert.pre]
-    post_slots = {f.instruction_output(k)[0] for k in cert.post if _OPS[f.instruction_id(k)] != "OUTPUT"}
+    held = {cert.tanh_arg_output: "tanh_arg"}
+    if cert.sigma_input is not None:
+        held[cert.sigma_arg_output] = "sigma"
+    to_res = lambda o, nz: held.get(o) or f"res[{off[o] + nz}]"  # noqa: E731
+    pre = [print_instruction(f, k, prec, lambda i: f"w{i}", inputs, to_res, decl)[0] for k in cert.pre]
 
-    def tail(suffix: str, tanh_value: str, v_lvalue: str) -> list[str]:
-        name = lambda i: f"w{i}{suffix}" if i in post_slots else f"w{i}"
-        ins = inputs[:-1] + [[tanh_value]]
-        return [print_instruction(f, k, prec, name, ins, lambda o, nz: v_lvalue, decl)[0] for k in cert.post]
+    def tail(ks, suffix: str, held_input: int, value: str, output) -> list[str]:
+        slots = {f.instruction_output(k)[0] for k in ks if _OPS[f.instruction_id(k)] != "OUTPUT"}
+        name = lambda i: f"w{i}{suffix}" if i in slots else f"w{i}"  # noqa: E731
+        ins = [[value] if i == held_input else x for i, x in enumerate(inputs)]
+        lines = []
+        for k in ks:
+            if _OPS[f.instruction_id(k)] == "OUTPUT" and output(*f.instruction_output(k)[:2]) is None:
+                continue
+            lines.append(print_instruction(f, k, prec, name, ins, output, decl)[0])
+        return lines
 
+    tested = lambda fmt: lambda o, nz: fmt.format(f.name_out(o), nz) if o in cert.tested else None  # noqa: E731
     tanh = f"{prec.tanh}(tanh_arg)"
-    return {"pre": pre, "hi": tail("_hi", prec.literal(1.0), "v_hi"), "lo": tail("_lo", prec.literal(-1.0), "v_lo"),
-            "post": tail("", tanh, "out->v"), "core_post": tail("", tanh, f"res[{offsets[cert.v_output]}]")}
+    bounds = [k for k in cert.post if k not in cert.selector]
+    t_in, s_in = cert.tanh_input, cert.sigma_input
+    parts = {"pre": pre,
+             "hi": tail(bounds, "_hi", t_in, prec.literal(1.0), tested("{0}_hi")),
+             "lo": tail(bounds, "_lo", t_in, prec.literal(-1.0), tested("{0}_lo")),
+             "post": tail(cert.post, "", t_in, tanh,
+                          lambda o, nz: "out->v" if o == cert.v_output else held.get(o)),
+             "core_post": tail(cert.post, "", t_in, tanh, to_res),
+             "on": [], "off": [], "core_sigma": []}
+    if s_in is not None:
+        parts.update(on=tail(cert.post_sigma, "_on", s_in, prec.literal(1.0), tested("{0}_on[{1}]")),
+                     off=tail(cert.post_sigma, "_off", s_in, prec.literal(0.0), tested("{0}_off[{1}]")),
+                     core_sigma=tail(cert.post_sigma, "", s_in, "sigma", to_res))
+    return parts
 
 
 def function_source(f: ca.Function, name: str, precision: str = "double") -> str:
@@ -214,7 +257,9 @@ def context(params: Params, precision: str) -> dict:
     """The plain data the templates render: the contract between Python and the C layout."""
     prec = PRECISIONS[precision]
     c = params.controller
-    cert = step_certificate(c.regressor, c.discretization)
+    robust, saturate = c.robust, params.actuator.saturate
+    cert = step_certificate(c.regressor, c.discretization, robust, saturate)
+    constants = variant_constants(params)
     lines = core_statements(cert, prec)
     portable_expm1 = prec.expm1 == "pam_ftc_expm1f" and any("pam_ftc_expm1f" in x for x in lines)
     if portable_expm1 and not expm1_args_nonpositive(cert.function, {i for i, m in enumerate(STEP_INPUTS)
@@ -223,24 +268,43 @@ def context(params: Params, precision: str) -> dict:
                                  "domain x <= 0")
     fast = fast_path_statements(cert, prec)
     names = describe(cert)
-    n_res = sum(m.size for m in STEP_OUTPUTS)
+    f = cert.function
+    if saturate and {f.name_out(o) for o in cert.outputs_of(cert.post_sigma)} != {m.name + "_next" for m in STATE}:
+        raise CertificationError("with saturation every estimate must follow sigma (the template commits them so)")
+    res_members = [*STEP_OUTPUTS, *([Member("v_raw", 1, "V", "18", "v before the valve limit")] if saturate else [])]
+    n_res = sum(m.size for m in res_members)
     lvalues = _lvalues(STEP_INPUTS, _INPUT_PREFIX)
-    sum_terms = [f"res[{k}]" for k in range(1, n_res)] + ["v_hi", "v_lo"] + [lvalues[i][nz] for i, nz in cert.explicit]
+    off = res_offsets(cert)
+    t_outs, s_outs = cert.outputs_of(cert.post, tested=True), cert.outputs_of(cert.post_sigma, tested=True)
+    if saturate and set(s_outs) != set(cert.outputs_of(cert.post_sigma)):
+        raise CertificationError("with saturation every estimate must be tested at sigma = 1 and 0")
+    pre_res = [f"res[{off[o] + nz}]" for o in cert.outputs_of(cert.pre, tested=True) for nz in range(f.numel_out(o))]
+    corners = [f"{f.name_out(o)}_{c}" for c in ("hi", "lo") for o in t_outs] + \
+        [f"{f.name_out(o)}_{c}[{nz}]" for c in ("on", "off") for o in s_outs for nz in range(f.numel_out(o))]
+    sum_terms = pre_res + corners + [lvalues[i][nz] for i, nz in cert.explicit]
     fast.update(explicit=names["explicit"], n_covered=len(names["covered"]), sum=_tree(sum_terms, "{0} + {1}", True),
-                gain_min=_tree([f"g->{m.name}" for m in GAINS], "pam_ftc_min({0}, {1})", False))
+                gain_min=_tree([f"g->{m.name}" for m in GAINS], "pam_ftc_min({0}, {1})", False),
+                t_tested=[f.name_out(o) for o in t_outs],
+                sigma_outputs=[{"name": f.name_out(o), "state": f.name_out(o)[:-len("_next")], "size": f.numel_out(o)}
+                               for o in s_outs])
     gain_values = {**dataclasses.asdict(params.gains), "ts": params.simulation.ts}
     return {
         "precision": prec.name, "real": prec.ctype, "fsuffix": prec.fsuffix,
         "generator_version": GENERATOR_VERSION, "casadi_version": ca.__version__,
         "params_name": Path(params.path).name, "params_sha256": params.sha256, "outputs": output_names(params),
-        "regressor": c.regressor, "discretization": c.discretization,
+        "regressor": c.regressor, "discretization": c.discretization, "robust": robust, "saturate": saturate,
+        "constants": [{"m": m, "macro": MACROS[m.name], "value": prec.literal(constants[m.name]),
+                       "exact": constants[m.name]} for m in CONSTANTS if m.name in constants],
+        "res_members": res_members,
+        "constant_value": {name: prec.literal(x) for name, x in constants.items()},
+        **_constant_derivation(params, constants),
         "gains": [{"m": m, "default": prec.literal(gain_values[m.name])} for m in GAINS],
         "state": [{"m": m, "init": [prec.literal(x) for x in getattr(params.initial, m.name)]} for m in STATE],
         "input": INPUT, "output": OUTPUT, "step_outputs": STEP_OUTPUTS,
         "n_res": n_res, "core": lines, "fast": fast,
         "n_instructions": cert.function.n_instructions(), "zero": prec.literal(0.0),
         "portable_tanh": prec.tanh == "pam_ftc_tanhf" and any("pam_ftc_tanhf" in x for x in lines),
-        "portable_expm1": portable_expm1,
+        "portable_expm1": portable_expm1, "minmax": any(f"fmin{prec.fsuffix}(" in x for x in lines),
         "pm": {"small": prec.literal(pm.SMALL), "saturate": prec.literal(pm.SATURATE),
                "poly": [prec.literal(c) for c in pm.TANH_POLY], "inv_ln2": prec.literal(pm.INV_LN2),
                "ln2_hi": prec.literal(pm.LN2_HI), "ln2_lo": prec.literal(pm.LN2_LO),
@@ -251,6 +315,32 @@ def context(params: Params, precision: str) -> dict:
                "expm1_pow2": [prec.literal(c) for c in pm.EXPM1_POW2], "minus_one": prec.literal(-1.0),
                "expm1_max_ulp": f"{pm.EXPM1_MAX_ULP:g}"},
     }
+
+
+def _constant_derivation(params: Params, constants: dict[str, float]) -> dict[str, str]:
+    """The numbers the header shows beside the macros, so each macro's value can be re-derived."""
+    out = {}
+    if "input_gain_max" in constants:
+        f = params.fault
+        rho_bar = max(1.0, f.rho_inf, f.rho_inf + f.rho_amp)
+        from derivation.scenario import scenario_values
+        out.update(rho_bar=repr(float(rho_bar)), omega2=repr(float(scenario_values(params).omega2)))
+    if "u_max" in constants:
+        a, ph = params.actuator, params.physical
+        out.update(u0=repr(float(ph.u0)), u_l_min=repr(float(a.u_l_min)), u_l_max=repr(float(a.u_l_max)),
+                   c_u=repr(float(ph.c_u)))
+    return out
+
+
+def variant_constants(params: Params) -> dict[str, float]:
+    """The compile-time constants of the params file's step variant (name -> value), validated."""
+    from .functions import constant_values
+    from .layout import step_constants
+    c = params.controller
+    members = step_constants(c.robust, params.actuator.saturate)
+    values = dict(zip((m.name for m in members), constant_values(params)))
+    check_constants(values)
+    return values
 
 
 def _tree(terms: list[str], fmt: str, wrap: bool) -> str:

@@ -21,7 +21,7 @@ from derivation.params import Params
 from derivation.scenario import physical_subs, scenario_values, section5_signals
 
 from .bridge import Translator
-from .layout import STEP_INPUTS, STEP_OUTPUTS
+from .layout import STEP_INPUTS, STEP_OUTPUTS, step_constants
 
 PLANTS = ("linear", "nonlinear")
 
@@ -30,14 +30,15 @@ _INPUT_SYMBOLS = {
     "x1": S.x1, "x2": S.x2, "yd": S.x1d, "yd_dot": S.x2d, "yd_ddot": S.x2d_dot,
     "lambda_s": S.lambda_s, "gamma0": S.gamma0, "gamma1": S.gamma1, "gamma2": S.gamma2,
     "h1": S.h1, "h2": S.h2, "eps_v": S.eps_v, "ts": TS,
+    "input_gain_max": S.input_gain_max, "eps_w": S.eps_w, "u_max": S.u_max,
 }
 _ARRAY_SYMBOLS = {"p_hat": S.p_hat, "g_hat": S.g_hat}
 
 
-def _step_inputs(names=None) -> tuple[list[ca.SX], dict[sp.Symbol, ca.SX], list[str]]:
-    """SX symbols for the step's inputs (in layout order) and the SymPy -> SX map."""
+def _step_inputs(names=None, constants=()) -> tuple[list[ca.SX], dict[sp.Symbol, ca.SX], list[str]]:
+    """SX symbols for the step's inputs (in layout order, then ``constants``) and the SymPy -> SX map."""
     sx, mapping, used = [], {}, []
-    for m in STEP_INPUTS:
+    for m in [*STEP_INPUTS, *constants]:
         if names is not None and m.name not in names:
             continue
         sym = ca.SX.sym(m.name, m.size)
@@ -50,6 +51,24 @@ def _step_inputs(names=None) -> tuple[list[ca.SX], dict[sp.Symbol, ca.SX], list[
     return sx, mapping, used
 
 
+def constant_values(params: Params, robust: str | None = None, saturate: bool | None = None) -> list[float]:
+    """Values of the variant's compile-time constants (layout.step_constants order) for a params file.
+
+    b = rho_bar*omega2 with rho_bar = max(1, rho_inf, rho_inf + rho_amp) (the file's rho(t) and the
+    campaign's profiles stay below it); eps_w from [controller]; u_max = min(u0 - u_l_min,
+    u_l_max - u0)/c_u, the largest |u| with both valve voltages u0 +- c_u u inside [u_l_min, u_l_max].
+    """
+    c, a = params.controller, params.actuator
+    robust = c.robust if robust is None else robust
+    saturate = a.saturate if saturate is None else saturate
+    f, ph = params.fault, params.physical
+    values = {"eps_w": float(c.eps_w),
+              "u_max": min(ph.u0 - a.u_l_min, a.u_l_max - ph.u0) / ph.c_u}
+    if robust == "sampled":
+        values["input_gain_max"] = max(1.0, f.rho_inf, f.rho_inf + f.rho_amp) * scenario_values(params).omega2
+    return [values[m.name] for m in step_constants(robust, saturate)]
+
+
 def controller_law(regressor: str = "paper") -> ca.Function:
     """Continuous-time controller (18)-(22): (inputs, p_hat, g_hat, gains but ts) -> (v, s, p_hat_dot, g_hat_dot)."""
     sx, mapping, names = _step_inputs([m.name for m in STEP_INPUTS if m.name != "ts"])
@@ -60,41 +79,65 @@ def controller_law(regressor: str = "paper") -> ca.Function:
 
 
 @functools.lru_cache(maxsize=None)
-def controller_step(regressor: str = "paper", discretization: str = "euler") -> ca.Function:
+def controller_step(regressor: str = "paper", discretization: str = "euler", robust: str = "paper",
+                    saturate: bool = False) -> ca.Function:
     """Sampled controller step of the C contract (layout.STEP_INPUTS -> layout.STEP_OUTPUTS).
 
     Translated from derivation's StepProgram (the named intermediates of (8)-(22)), so that CasADi
     forms each gain product and shared quantity once; equal to derivation.control_law.controller_step.
+    Variants with compile-time constants (robust 'sampled': b, eps_w; saturate: u_max) take them as
+    further inputs after the layout's, in layout.step_constants order (values: constant_values).
+    With saturation, output v is the limited command (what the valve gets).
     """
-    sx, mapping, names = _step_inputs()
+    sx, mapping, names = _step_inputs(constants=step_constants(robust, saturate))
     tr = Translator(mapping)
-    prog = controller_step_program(regressor, discretization)
+    prog = controller_step_program(regressor, discretization, robust, saturate)
     tr.assign(prog.assignments)
     outs = ca.cse([tr(prog.v), tr(prog.s), tr(prog.p_hat_next), tr(prog.g_hat_next)])
     return ca.Function("pam_ftc_step", sx, outs, names, [m.name for m in STEP_OUTPUTS])
 
 
 @functools.lru_cache(maxsize=None)
-def controller_step_split(regressor: str = "paper", discretization: str = "euler") -> ca.Function:
+def controller_step_split(regressor: str = "paper", discretization: str = "euler", robust: str = "paper",
+                          saturate: bool = False) -> ca.Function:
     """controller_step with its one tanh cut out, for the certified fast path (codegen/certify.py).
 
-    Inputs: layout.STEP_INPUTS, then ``tanh_value``; outputs: layout.STEP_OUTPUTS with v written in
-    terms of tanh_value, then ``tanh_arg`` (s*G_hat^T w/eps_v). With tanh_value = tanh(tanh_arg) every
-    output is the same expression tree as controller_step's, hence the same bits. Work variables are
+    Inputs: those of controller_step, then ``tanh_value``; outputs: layout.STEP_OUTPUTS with v written
+    in terms of tanh_value, then ``tanh_arg`` (s*G_hat^T w/eps_v, or /eps_s). With tanh_value =
+    tanh(tanh_arg) every output is the same expression tree as controller_step's, hence the same bits.
+    With saturation the anti-windup switch is cut out too: a further input ``sigma_value`` replaces
+    sigma in the estimates, and two further outputs come before tanh_arg and after it: ``v_raw`` (the
+    command before the limit, which the contract requires finite) first, ``sigma_arg`` (sigma in terms
+    of tanh_value) last; sigma_value = sigma_arg gives controller_step's bits. Work variables are
     not reused (live_variables off), so the instruction list can be split and reordered safely.
     """
-    sx, mapping, names = _step_inputs()
+    sx, mapping, names = _step_inputs(constants=step_constants(robust, saturate))
     t = ca.SX.sym("tanh_value")
     tr = Translator(mapping)
     args = tr.hold(sp.tanh, t)
-    prog = controller_step_program(regressor, discretization)
-    tr.assign(prog.assignments)
+    prog = controller_step_program(regressor, discretization, robust, saturate)
+    held = [t]
+    sigma_arg = []
+    if saturate:
+        sigma = ca.SX.sym("sigma_value")
+        held.append(sigma)
+        for sym, expr in prog.assignments:
+            if sym == prog.sigma:
+                sigma_arg.append(tr(expr))
+                tr.symbols[sym] = sigma
+            else:
+                tr.assign([(sym, expr)])
+    else:
+        tr.assign(prog.assignments)
     outs = [tr(prog.v), tr(prog.s), tr(prog.p_hat_next), tr(prog.g_hat_next)]
+    extra = [tr(prog.v_raw)] if saturate else []
     if len(args) != 1:
         raise ValueError(f"the step has {len(args)} tanh calls; the certified fast path handles exactly one")
-    outs = ca.cse(outs + args)
-    return ca.Function("pam_ftc_step_split", sx + [t], outs, names + ["tanh_value"],
-                       [m.name for m in STEP_OUTPUTS] + ["tanh_arg"], {"live_variables": False})
+    outs = ca.cse(outs + extra + args + sigma_arg)
+    out_names = [m.name for m in STEP_OUTPUTS] + (["v_raw"] if saturate else []) + ["tanh_arg"] + \
+        (["sigma_arg"] if saturate else [])
+    in_names = names + ["tanh_value"] + (["sigma_value"] if saturate else [])
+    return ca.Function("pam_ftc_step_split", sx + held, outs, in_names, out_names, {"live_variables": False})
 
 
 def closed_loop_rhs(params: Params, plant: str = "linear", regressor: str | None = None) -> ca.Function:

@@ -54,3 +54,19 @@ OUTPUT = [
 STEP_INPUTS = [*INPUT, *STATE, *GAINS]
 STEP_OUTPUTS = [*OUTPUT, *(Member(m.name + "_next", m.size, m.unit, m.equation, "value after one sample")
                            for m in STATE)]
+
+# Compile-time constants of a step variant (issue 11): extra inputs of the CasADi step, printed as
+# macros of the generated header, present only in the variants that use them.
+CONSTANTS = [
+    Member("input_gain_max", 1, "1/(V*s^2)", "20, sampled",
+           "b = rho_bar*omega2 >= rho(t)*omega2, rho_bar = max(1, rho_inf, rho_inf + rho_amp): input gain bound"),
+    Member("eps_w", 1, "V^2", "20, sampled", "cap of the widening: eps_s = eps_v + min(2*ts*b*(G_hat^T w)^2, eps_w)"),
+    Member("u_max", 1, "V", "valve limit", "admissible |v|: u_max = min(u0 - u_l_min, u_l_max - u0)/c_u"),
+]
+MACROS = {"input_gain_max": "PAM_FTC_INPUT_GAIN_MAX", "eps_w": "PAM_FTC_EPS_W", "u_max": "PAM_FTC_V_MAX"}
+
+
+def step_constants(robust: str = "paper", saturate: bool = False) -> list[Member]:
+    """The CONSTANTS a variant's step reads: b and eps_w for robust 'sampled', u_max with saturation."""
+    names = (["input_gain_max", "eps_w"] if robust == "sampled" else []) + (["u_max"] if saturate else [])
+    return [m for m in CONSTANTS if m.name in names]

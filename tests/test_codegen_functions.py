@@ -97,3 +97,46 @@ def test_rk4_step(paper_params):
     k4 = f(t + h, X + h * k3)
     expected = X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     assert np.allclose(np.ravel(np.array(step(t, X), dtype=float)), expected, rtol=1e-13, atol=1e-15)
+
+
+@pytest.mark.parametrize("robust,saturate", [("sampled", False), ("paper", True), ("sampled", True)])
+@pytest.mark.parametrize("discretization", ["euler", "exact"])
+def test_step_variants_match_sympy(robust, saturate, discretization):
+    """Issue 11's variants: the CasADi step (from the program) against derivation's flat controller_step,
+    lambdified; b, eps_w, u_max as the step's further inputs. (lambdify rebuilds Abs(v) <= u_max and
+    Min/Max of v slowly, so the switch sigma enters as a symbol evaluated from law.v, and the limit of
+    v = min(max(law.v, -u_max), u_max) is applied to the lambdified law.v.)"""
+    from derivation.control_law import TS, adaptation_on, controller_step as sym_step, saturation
+    from codegen.layout import step_constants
+    flat = sym_step("paper", discretization, robust, saturate)
+    consts = {"input_gain_max": S.input_gain_max, "eps_w": S.eps_w, "u_max": S.u_max}
+    extra = [consts[m.name] for m in step_constants(robust, saturate)]
+    sig = sp.Symbol("sig")
+    syms = [S.x1, S.x2, S.x1d, S.x2d, S.x2d_dot, *S.p_hat, *S.g_hat, S.lambda_s, S.gamma0, S.gamma1,
+            S.gamma2, S.h1, S.h2, S.eps_v, TS, *extra, sig]
+    estimates = [*flat.p_hat_next, *flat.g_hat_next]
+    if saturate:
+        assert flat.v == saturation(flat.law.v)
+        estimates = [e.xreplace({adaptation_on(flat.law.v): sig}) for e in estimates]
+        assert all(e.has(sig) and not e.has(sp.Piecewise) for e in estimates)
+    ref = sp.lambdify(syms, [flat.law.v, flat.law.s, *estimates], "math")
+    step = controller_step("paper", discretization, robust, saturate)
+    values = {S.input_gain_max: 3.1248, S.eps_w: 50.0, S.u_max: 0.5}
+    limited = free = 0
+    for _ in range(200):
+        x, p, g, gains = _point()
+        scale = rng.choice([0.02, 1.0])
+        x, p, g = x * scale, p * scale, g * scale
+        ts = 10 ** rng.uniform(-4, -1)
+        c = [values[s] for s in extra]
+        got = np.concatenate([np.ravel(np.array(o, dtype=float)) for o in step.call([*x, p, g, *gains, ts, *c])])
+        v_law = ref(*x, *p, *g, *gains, ts, *c, 1.0)[0]
+        want = np.array(ref(*x, *p, *g, *gains, ts, *c, float(abs(v_law) <= 0.5) if saturate else 1.0), dtype=float)
+        if saturate:
+            want[0] = min(max(v_law, -0.5), 0.5)
+        assert np.allclose(got, want, rtol=1e-12, atol=1e-14)
+        if saturate:
+            assert abs(got[0]) <= 0.5
+            limited += abs(got[0]) == 0.5
+            free += abs(got[0]) < 0.5
+    assert not saturate or (limited > 20 and free > 20)

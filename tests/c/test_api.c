@@ -7,6 +7,10 @@
  * Returns 0 when every check passes; otherwise prints file:line and the failed condition of the
  * first failing check to stderr and returns 1.
  *
+ * Variants (issue 11) are recognised by the macros their header defines: PAM_FTC_EPS_W (robust
+ * "sampled": eq (20)'s width eps_s = eps_v + min(2 ts b (G_hat^T w)^2, eps_w)) and PAM_FTC_V_MAX
+ * (saturate: out->v limited to +-PAM_FTC_V_MAX, the forcing of (21)-(22) off on a saturated sample).
+ *
  * Precision rules (the build may be float; -Wdouble-promotion/-Wfloat-conversion are errors):
  * a pam_ftc_real is never passed to printf without an explicit (double) cast, constants are
  * written as (pam_ftc_real)... and reference values are computed in double and cast explicitly.
@@ -150,11 +154,32 @@ static pam_ftc_input smooth_input(double t)
     return in;
 }
 
+/* Whether the build limits v (saturate = true); its limit, or 0. */
+static int is_saturated_build(void)
+{
+#ifdef PAM_FTC_V_MAX
+    return 1;
+#else
+    return 0;
+#endif
+}
+
+static double v_max(void)
+{
+#ifdef PAM_FTC_V_MAX
+    return (double)PAM_FTC_V_MAX;
+#else
+    return 0.0;
+#endif
+}
+
 /* Double-precision reference of one Euler step of eqs (8)-(22) from the estimates in *st
- * (the contract in pam_ftc.h), for the "paper" or the "reference" regressor. */
+ * (the contract in pam_ftc.h), for the "paper" or the "reference" regressor, robust "paper" or
+ * "sampled", with or without the valve limit. *ambiguous is set when |v| is so close to the
+ * limit that this precision may decide sigma either way (then the estimates are not comparable). */
 static void reference_step(const pam_ftc_state *st, const pam_ftc_gains *g,
                            const pam_ftc_input *in, double *v, double *s,
-                           double p_next[PAM_FTC_N_P_HAT], double g_next[PAM_FTC_N_G_HAT])
+                           double p_next[PAM_FTC_N_P_HAT], double g_next[PAM_FTC_N_G_HAT], int *ambiguous)
 {
     double x1 = (double)in->x1, x2 = (double)in->x2;
     double e1 = x1 - (double)in->yd, e2 = x2 - (double)in->yd_dot;
@@ -162,7 +187,7 @@ static void reference_step(const pam_ftc_state *st, const pam_ftc_gains *g,
     double gamma0 = (double)g->gamma0, gamma1 = (double)g->gamma1, gamma2 = (double)g->gamma2;
     double h1 = (double)g->h1, h2 = (double)g->h2;
     double phi[PAM_FTC_N_P_HAT], w[PAM_FTC_N_G_HAT];
-    double sv, va = 0.0, gw = 0.0, nx;
+    double sv, va = 0.0, gw = 0.0, nx, eps = eps_v, sigma = 1.0;
     int i;
     sv = lambda_s * e1 + e2;
     phi[0] = e2;
@@ -180,14 +205,27 @@ static void reference_step(const pam_ftc_state *st, const pam_ftc_gains *g,
         gw += (double)st->g_hat[i] * w[i];
     }
     *s = sv;
-    *v = -gamma0 * sv + va - gw * tanh(sv * gw / eps_v);
+#ifdef PAM_FTC_EPS_W
+    {
+        double widen = 2.0 * ts * (double)PAM_FTC_INPUT_GAIN_MAX * gw * gw;
+        eps = eps_v + (widen < (double)PAM_FTC_EPS_W ? widen : (double)PAM_FTC_EPS_W);
+    }
+#endif
+    *v = -gamma0 * sv + va - gw * tanh(sv * gw / eps);
+    *ambiguous = 0;
+    if (is_saturated_build()) {
+        double a = fabs(*v);
+        sigma = a <= v_max() ? 1.0 : 0.0;
+        *ambiguous = fabs(a - v_max()) <= 1e-3 * v_max();
+        *v = *v > v_max() ? v_max() : (*v < -v_max() ? -v_max() : *v);
+    }
     for (i = 0; i < PAM_FTC_N_P_HAT; ++i) {
         double p = (double)st->p_hat[i];
-        p_next[i] = p + ts * (gamma1 * sv * phi[i] - h1 * gamma1 * p);
+        p_next[i] = p + ts * (sigma * gamma1 * sv * phi[i] - h1 * gamma1 * p);
     }
     for (i = 0; i < PAM_FTC_N_G_HAT; ++i) {
         double gh = (double)st->g_hat[i];
-        g_next[i] = gh + ts * (gamma2 * fabs(sv) * w[i] - h2 * gamma2 * gh);
+        g_next[i] = gh + ts * (sigma * gamma2 * fabs(sv) * w[i] - h2 * gamma2 * gh);
     }
 }
 
@@ -206,6 +244,7 @@ static int run_samples(const pam_ftc_gains *g, pam_ftc_state *st, long n, double
         pam_ftc_state before = *st;
         double t = (double)k * (double)g->ts;
         double rv, rs, rp[PAM_FTC_N_P_HAT], rg[PAM_FTC_N_G_HAT];
+        int ambiguous = 0;
         g_index = (int)k;
         in = smooth_input(t);
         in.x1 = (pam_ftc_real)((double)in.x1 + wobble * sin(5.0 * t));
@@ -214,14 +253,17 @@ static int run_samples(const pam_ftc_gains *g, pam_ftc_state *st, long n, double
         CHECK(isfinite(out.v));
         CHECK(isfinite(out.s));
         CHECK(state_all_finite(st));
+        if (is_saturated_build()) {
+            CHECK((double)absr(out.v) <= v_max());
+        }
         if (strcmp(PAM_FTC_DISCRETIZATION, "euler") == 0) {
-            reference_step(&before, g, &in, &rv, &rs, rp, rg);
+            reference_step(&before, g, &in, &rv, &rs, rp, rg, &ambiguous);
             CHECK(near_d((double)out.s, rs, tol));
             CHECK(near_d((double)out.v, rv, tol));
-            for (i = 0; i < PAM_FTC_N_P_HAT; ++i) {
+            for (i = 0; i < PAM_FTC_N_P_HAT && !ambiguous; ++i) {
                 CHECK(near_d((double)st->p_hat[i], rp[i], tol));
             }
-            for (i = 0; i < PAM_FTC_N_G_HAT; ++i) {
+            for (i = 0; i < PAM_FTC_N_G_HAT && !ambiguous; ++i) {
                 CHECK(near_d((double)st->g_hat[i], rg[i], tol));
             }
         }
@@ -331,6 +373,7 @@ static int test_first_step_and_run(void)
     pam_ftc_input in;
     pam_ftc_output out;
     const pam_ftc_real rel = (pam_ftc_real)1e-5;
+    int k;
 
     pam_ftc_gains_default(&g);
     CHECK(pam_ftc_init(&st, &g) == PAM_FTC_OK);
@@ -338,9 +381,20 @@ static int test_first_step_and_run(void)
     fill_out_sentinel(&out);
     CHECK(pam_ftc_step(&st, &g, &in, &out) == PAM_FTC_OK);
     CHECK(near_rel(out.s, (pam_ftc_real)4, rel));
-    CHECK(near_rel(out.v, (pam_ftc_real)-40, rel));
     CHECK(state_all_finite(&st));
-    if (is_paper_euler()) {
+    if (is_saturated_build() && v_max() < 40.0) {
+        /* v = -40 is beyond the valve limit: the valve gets -v_max, and the estimates (0) only leak */
+        CHECK(near_d((double)out.v, -v_max(), 0.0));
+        for (k = 0; k < PAM_FTC_N_P_HAT; ++k) {
+            CHECK(st.p_hat[k] == (pam_ftc_real)0);
+        }
+        for (k = 0; k < PAM_FTC_N_G_HAT; ++k) {
+            CHECK(st.g_hat[k] == (pam_ftc_real)0);
+        }
+    } else {
+        CHECK(near_rel(out.v, (pam_ftc_real)-40, rel));
+    }
+    if (is_paper_euler() && !(is_saturated_build() && v_max() < 40.0)) {
         CHECK(near_rel(st.p_hat[0], (pam_ftc_real)0, rel));
         CHECK(near_rel(st.p_hat[1], (pam_ftc_real)0.06, rel));
         CHECK(near_rel(st.p_hat[2], (pam_ftc_real)0.02, rel));
@@ -353,8 +407,15 @@ static int test_first_step_and_run(void)
     /* 1000 further samples along a slowly varying input: all OK and finite; for the Euler
      * build, each sample also agrees with a double reference of the contract in pam_ftc.h. */
     CHECK(run_samples(&g, &st, 1000, 0.0) == 0);
-    /* The adaptation did something (the estimates are not stuck at zero). */
-    CHECK(st.g_hat[0] > (pam_ftc_real)0);
+    if (is_saturated_build() && v_max() < 7.0) {
+        /* v ~ -20 exp(-t) stays beyond the limit over this second: anti-windup keeps G_hat at 0 */
+        for (k = 0; k < PAM_FTC_N_G_HAT; ++k) {
+            CHECK(st.g_hat[k] == (pam_ftc_real)0);
+        }
+    } else {
+        /* The adaptation did something (the estimates are not stuck at zero). */
+        CHECK(st.g_hat[0] > (pam_ftc_real)0);
+    }
     return 0;
 }
 
@@ -590,7 +651,17 @@ int main(void)
     RUN(test_step_bad_input);
     RUN(test_step_bad_state);
     RUN(test_step_range);
-    printf("test_api: all checks passed (%s precision, regressor %s, discretization %s)\n",
-           PAM_FTC_PRECISION, PAM_FTC_REGRESSOR, PAM_FTC_DISCRETIZATION);
+#ifdef PAM_FTC_EPS_W
+#define VARIANT_ROBUST ", robust sampled"
+#else
+#define VARIANT_ROBUST ""
+#endif
+#ifdef PAM_FTC_V_MAX
+#define VARIANT_SATURATE ", saturated"
+#else
+#define VARIANT_SATURATE ""
+#endif
+    printf("test_api: all checks passed (%s precision, regressor %s, discretization %s%s%s)\n",
+           PAM_FTC_PRECISION, PAM_FTC_REGRESSOR, PAM_FTC_DISCRETIZATION, VARIANT_ROBUST, VARIANT_SATURATE);
     return 0;
 }
