@@ -68,7 +68,8 @@ def _main(argv: list[str] | None = None) -> int:
         return 0
     write_tree(files, args.out)
     print(f"wrote {len(files)} files under {args.out} in {time.perf_counter() - t0:.1f} s "
-          f"(regressor {params.controller.regressor}, discretization {params.controller.discretization})")
+          f"(regressor {params.controller.regressor}, discretization {params.controller.discretization}, "
+          f"robust {params.controller.robust}, saturate {str(params.actuator.saturate).lower()})")
     return 0
 
 

@@ -24,6 +24,7 @@ from .continuous import run_continuous
 from .figures import section5_figures, staged
 from .metrics import BAND_FRACTION, default_band, rate_label, single_vs_double, summarize
 from .sil import run_sil
+from .sweep import rate_sweep, sweep_markdown, variants_figure
 
 ROOT = Path(__file__).resolve().parent.parent
 TOOL = "python -m simulation"
@@ -139,6 +140,8 @@ def markdown(summary: dict) -> str:
     chattered = bool(next(r for r in rows if f"{r['plant']} plant, {r['regressor']} regressor"
                           == summary["figures_variant"])["sampled"]["chattering"]["alternations"])
     lines += ["", _single_sentence(summary, chattered), "", _chattering_sentence(rows)]
+    if summary.get("rate_sweep"):
+        lines += [""] + sweep_markdown(summary["rate_sweep"])
     if summary["non_finite"]:
         lines += ["", "Not finite, null in summary.json: " + "; ".join(summary["non_finite"]) + "."]
     return "\n".join(lines) + "\n"
@@ -205,6 +208,8 @@ def _main(argv: list[str] | None = None) -> int:
     ap.add_argument("--band", type=float, default=None,
                     help=f"final tracking band in rad, > 0 (default: {BAND_FRACTION:g} x the reference amplitude, "
                          "or x |x1(0)| when the amplitude is 0)")
+    ap.add_argument("--no-sweep", action="store_true",
+                    help="skip the table across sample rates (ts/4 .. 10 ts, both robust terms) and its figure")
     ap.add_argument("--strict", action="store_true",
                     help=f"exit {EXIT_FINDING} when any closed loop stopped early or does not end inside --band")
     args = ap.parse_args(argv)
@@ -219,8 +224,13 @@ def _main(argv: list[str] | None = None) -> int:
     # an explicit --out keeps every build product inside it; the default outputs share build/sil
     cache = out / "sil-cache" if args.out is not None else None
     summary, (samp, cont, variant) = run(params, horizon, args.substeps, args.band, cache=cache)
+    sweep_runs = {}
+    if not args.no_sweep:
+        summary["rate_sweep"], sweep_runs = rate_sweep(params, horizon, args.substeps, cache=cache)
     with staged(out / "figures") as tmp:
         figs = section5_figures(params, samp, cont, tmp, variant, horizon=horizon, band=args.band)
+        if sweep_runs:
+            figs += variants_figure(params, sweep_runs, tmp, f"{params.scenario.name}, linear plant", horizon)
         summary["figures"] = sorted(f"figures/{p.name}" for p in figs)
         notes: list[str] = []
         summary = json_safe(summary, notes=notes)

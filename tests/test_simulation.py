@@ -11,7 +11,7 @@ from conftest import mutate_params, run_module
 from simulation.metrics import CONTRACTION, REL_RUN, rate_label, theorem1_along
 
 FIGURES = ["fig2_angle", "fig3_velocity", "fig4_angle_error", "fig5_velocity_error", "fig6_control",
-           "faults", "estimates"]
+           "faults", "estimates", "robust_variants"]
 
 
 @pytest.fixture(scope="module")
@@ -119,3 +119,18 @@ def test_bad_params_exit_2(tmp_path):
     bad.write_text(mutate_params("simulation", "ts", "-1.0"))
     res = run_module("simulation", "--params", str(bad), "--out", str(tmp_path / "o"))
     assert res.returncode == 2 and "simulation.ts" in res.stderr and not (tmp_path / "o").exists()
+
+
+def test_sampled_variant_chatters_nowhere(summary):
+    """Issue 11: across ts/4 .. 10 ts the sampled robust term never chatters, tracks as well as the paper's
+    (RMS e1 over [T/2, T] within 1 %), and the paper's term chatters where the condition predicts."""
+    _, s = summary
+    rows = {(r["rate_factor"], r["robust"]): r for r in s["rate_sweep"]}
+    assert sorted({f for f, _ in rows}) == [0.25, 0.5, 1.0, 10.0]
+    for f in (0.25, 0.5, 1.0, 10.0):
+        paper, sampled = rows[(f, "paper")], rows[(f, "sampled")]
+        assert sampled["chattering"]["alternations"] == 0 and sampled["stopped"] is None
+        assert abs(sampled["rms_e1"] - paper["rms_e1"]) <= 0.01 * paper["rms_e1"]
+        ch, pred = paper["chattering"], paper["predicted"]
+        assert ch["alternations"] > 0 and pred["samples"] >= ch["alternations"]
+        assert pred["from_s"] <= ch["from_s"] and ch["until_s"] <= pred["until_s"] + 2 * paper["ts"]

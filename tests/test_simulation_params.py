@@ -17,7 +17,10 @@ from conftest import ROOT, mutate_params, run_module
 from derivation.params import load_params
 from simulation.__main__ import json_safe
 from simulation.continuous import run_continuous
-from simulation.figures import NAMES, section5_figures, staged
+from simulation.figures import NAMES as FIG_NAMES, section5_figures, staged
+from simulation.sweep import FIGURE as SWEEP_FIGURE
+
+NAMES = (*FIG_NAMES, SWEEP_FIGURE)   # Figures 2-6, faults, estimates, and the robust-term comparison
 from simulation.metrics import CONTRACTION, REL_RUN, rate_label, single_vs_double, summarize
 from simulation.sil import run_sil
 
@@ -155,7 +158,7 @@ def test_one_sample_and_truncated_runs(tmp_path, paper_params):
     m = summarize(paper_params, samp, "paper")
     assert m["samples"] == 1 and m["window_s"] == [0.0, 0.0] and m["chattering"]["alternations"] == 0
     figs = section5_figures(paper_params, samp, cont, tmp_path / "fig", "one sample", horizon=ts)
-    assert sorted(p.name for p in figs) == sorted(f"{n}.{e}" for n in NAMES for e in ("png", "svg"))
+    assert sorted(p.name for p in figs) == sorted(f"{n}.{e}" for n in FIG_NAMES for e in ("png", "svg"))
     empty = {k: v[:0] for k, v in samp.items() if k not in ("x_final", "stopped")}
     empty["stopped"] = {"t": 0.0, "reason": "pam_ftc_step returned PAM_FTC_ERR_RANGE"}
     e = summarize(paper_params, empty, "paper")

@@ -2,7 +2,7 @@
  * pam_ftc.h -- GENERATED FILE, DO NOT EDIT. Regenerate with `make regenerate`.
  *
  * Generator: pam-ftc codegen 0.1.0, template pam_ftc.h.j2; CasADi 3.8.2
- * Params:    paper.toml, SHA-256 245b7c379d3c628bcbb6e52681e5deca100644f59b555f51776956334e42a667
+ * Params:    paper.toml, SHA-256 77c4aa8b4960ed17bb3df582438a5d71ad053291cbed32025fa7cb37c072ad0f
  * Variant:   regressor "paper", discretization "euler", single precision (float)
  *
  * Robust adaptive fault-tolerant angle-tracking controller for a joint driven by two pneumatic
