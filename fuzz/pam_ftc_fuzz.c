@@ -4,6 +4,8 @@
  * Build (one binary per build folder; fuzz/run.py does this):
  *     clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
  *           -I generated/c fuzz/pam_ftc_fuzz.c generated/c/pam_ftc.c -lm -o pam_ftc_fuzz_c
+ * Any variant's tree works (robust "paper" | "sampled", saturate or not): the record layout is the
+ * same, and the valve-limit check below is compiled in when the header defines PAM_FTC_V_MAX.
  *
  * Input: the bytes are read, in native byte order, as the pam_ftc_real members of
  *     pam_ftc_gains | pam_ftc_state | pam_ftc_input          (8 + 7 + 5 reals, no padding)
@@ -18,7 +20,9 @@
  *     is non-finite or not > 0; else ERR_INPUT iff an input is non-finite; else ERR_STATE iff
  *     an estimate is non-finite; else OK or ERR_RANGE. (In particular: all finite and gains > 0
  *     never gives ERR_GAINS/ERR_INPUT/ERR_STATE.)
- *   - OK: out->v, out->s and every next estimate are finite;
+ *   - OK: out->v, out->s and every next estimate are finite; and for a saturated build (its
+ *     header defines PAM_FTC_V_MAX: [actuator] saturate = true) -PAM_FTC_V_MAX <= out->v <=
+ *     PAM_FTC_V_MAX, in the build's precision;
  *   - not OK: *st is bit-for-bit unchanged; and, but for ERR_ARG, out->v == out->s == 0;
  *   - each NULL argument gives ERR_ARG and writes neither *st nor *out;
  *   - the step is a pure function of its arguments (a second call on a copy is bit-identical);
@@ -78,6 +82,18 @@ static int gains_ok(const pam_ftc_gains *g)
         }
     }
     return 1;
+}
+
+/* The command is within the valve limit (saturated builds; always true otherwise). */
+static int v_within_limit(const pam_ftc_output *o)
+{
+#ifdef PAM_FTC_V_MAX
+    const pam_ftc_real lim = PAM_FTC_V_MAX;
+    return o->v >= -lim && o->v <= lim;
+#else
+    (void)o;
+    return 1;
+#endif
 }
 
 static int out_zero(const pam_ftc_output *o)
@@ -144,6 +160,7 @@ static int checked_step(pam_ftc_state *st, const pam_ftc_gains *g, const pam_ftc
     if (rc == PAM_FTC_OK) {
         REQUIRE(all_finite(out, N_OUTPUT));
         REQUIRE(all_finite(st, N_STATE));
+        REQUIRE(v_within_limit(out));
     } else {
         REQUIRE(memcmp(&before, st, sizeof before) == 0);
         REQUIRE(out_zero(out));

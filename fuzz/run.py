@@ -61,6 +61,14 @@ def precision_of(src: Path) -> str:
     raise RunError(f"{src / 'pam_ftc.h'}: no `typedef float|double pam_ftc_real;`")
 
 
+def variant_of(src: Path) -> dict:
+    """The build's step variant, from its header's macros: robust "sampled" defines PAM_FTC_EPS_W,
+    a saturated build PAM_FTC_V_MAX (the harness then also checks |out->v| <= PAM_FTC_V_MAX)."""
+    header = (src / "pam_ftc.h").read_text()
+    return {"robust": "sampled" if re.search(r"^#define PAM_FTC_EPS_W\b", header, re.M) else "paper",
+            "saturate": bool(re.search(r"^#define PAM_FTC_V_MAX\b", header, re.M))}
+
+
 def run_checked(cmd: list[str], what: str) -> subprocess.CompletedProcess:
     p = subprocess.run([str(c) for c in cmd], capture_output=True, text=True)
     if p.returncode != 0:
@@ -103,6 +111,7 @@ def fuzz_one(args, build_name: str) -> dict:
     if not (src / "pam_ftc.c").exists():
         raise RunError(f"{src}/pam_ftc.c does not exist")
     precision = precision_of(src)
+    variant = variant_of(src)
     bdir = args.build_dir.resolve()
     bdir.mkdir(parents=True, exist_ok=True)
     exe = bdir / f"pam_ftc_fuzz_{build_name}"
@@ -123,7 +132,8 @@ def fuzz_one(args, build_name: str) -> dict:
     env = dict(os.environ)
     env.setdefault("UBSAN_OPTIONS", "halt_on_error=1:print_stacktrace=1")
     env.setdefault("ASAN_OPTIONS", "abort_on_error=0")
-    print(f"[{build_name}] {precision}: {n_seeds} seeds, record {size} bytes, built in {t_build:.1f} s; "
+    print(f"[{build_name}] {precision}, robust {variant['robust']}{', saturated' if variant['saturate'] else ''}: "
+          f"{n_seeds} seeds, record {size} bytes, built in {t_build:.1f} s; "
           f"fuzzing -runs={args.runs} (cap {args.max_total_time} s)", flush=True)
     t0 = time.monotonic()
     with open(log, "w") as fh:
@@ -148,7 +158,7 @@ def fuzz_one(args, build_name: str) -> dict:
         problems.append("no final stats in the libFuzzer log")
     if execs < args.runs:
         problems.append(f"only {execs} executions < required {args.runs} (time cap {args.max_total_time} s hit?)")
-    res = {"build": build_name, "precision": precision, "binary": str(exe), "log": str(log),
+    res = {"build": build_name, "precision": precision, "variant": variant, "binary": str(exe), "log": str(log),
            "returncode": p.returncode, "executions": execs,
            # libFuzzer divides by whole seconds: 0 for a run shorter than one second
            "exec_per_sec_libfuzzer": stats.get("average_exec_per_sec") or None,

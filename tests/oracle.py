@@ -12,6 +12,13 @@ Corrections used (report.md, "Errata"):
          omega2 = 2*c0*c_u*r*(c1*eps0^2 + c2*eps0 + c3)/J   (c_u, not u0)
   * (20) tanh, not tan, in the robust term
   * (13)/(27) optional regressor [e2, x1, yd_ddot] ("reference") besides the printed [e2, x1, 1]
+
+Issue 11's variants, from the design of the sampled loop and the valve limits (not from the toolkit):
+  * robust "sampled": (20) with the width eps_s = eps_v + min(2 ts b (G_hat^T w)^2, eps_w), where
+    b = rho_bar omega2, rho_bar = max(1, rho_inf, rho_inf + rho_amp) bounds the input gain rho omega2
+  * saturate: the command sent is v clipped to |v| <= u_max = min(u0 - u_l_min, u_l_max - u0)/c_u
+    (both valve voltages u0 +- c_u v of (2)-(3) in [u_l_min, u_l_max]); on a sample where the law's v
+    is beyond u_max the forcing terms of (21)-(22) are off, so the estimates only leak
 """
 import math
 import tomllib
@@ -74,15 +81,40 @@ def d_s(prm, x1, x2):
     return d["a_sin"] * math.sin(x1) * x2 + d["a_sgn"] * _sign(x1 * x2)
 
 
+def variant_constants(prm):
+    """b (input-gain bound), eps_w (cap of the widening) and u_max (valve limit on v) of the file."""
+    f, p, a = prm["fault"], prm["physical"], prm["actuator"]
+    rho_bar = max(1.0, f["rho_inf"], f["rho_inf"] + f["rho_amp"])
+    return {"b": rho_bar * plant_coefficients(prm)[1],
+            "eps_w": float(prm["controller"]["eps_w"]),
+            "u_max": min(p["u0"] - a["u_l_min"], a["u_l_max"] - p["u0"]) / p["c_u"]}
+
+
+def variant(prm):
+    """(robust, saturate) the file selects: [controller] robust, [actuator] saturate."""
+    return prm["controller"]["robust"], bool(prm["actuator"]["saturate"])
+
+
 def gains(prm):
-    """Gains of (9), (18)-(22) from [gains], and the sample period ts from [simulation]."""
+    """Gains of (9), (18)-(22) from [gains], the sample period ts from [simulation], and the
+    variant constants b, eps_w, u_max (used only by the variants that need them)."""
     g = {k: float(prm["gains"][k])
          for k in ("lambda_s", "gamma0", "gamma1", "gamma2", "h1", "h2", "eps_v")}
     g["ts"] = float(prm["simulation"]["ts"])
+    g.update(variant_constants(prm))
     return g
 
 
-def _signals(x1, x2, yd, yd_dot, yd_ddot, p_hat, g_hat, g, regressor):
+def width(gw, g, robust):
+    """The width of (20): eps_v ("paper"), or eps_v + min(2 ts b gw^2, eps_w) ("sampled")."""
+    if robust == "paper":
+        return g["eps_v"]
+    if robust == "sampled":
+        return g["eps_v"] + min(2.0 * g["ts"] * g["b"] * gw * gw, g["eps_w"])
+    raise ValueError(f"unknown robust term {robust!r}")
+
+
+def signals(x1, x2, yd, yd_dot, yd_ddot, p_hat, g_hat, g, regressor, robust="paper"):
     """Common part of (8), (9), (13), (17)-(20): returns v, s, phi_vec (list), w (list)."""
     p_hat, g_hat = [float(a) for a in p_hat], [float(a) for a in g_hat]
     e1, e2 = x1 - yd, x2 - yd_dot                                   # (8)
@@ -97,33 +129,42 @@ def _signals(x1, x2, yd, yd_dot, yd_ddot, p_hat, g_hat, g, regressor):
     nx = math.sqrt(x1 * x1 + x2 * x2)
     w = [1.0, nx, nx * nx, abs(v_a)]                                 # (17)
     gw = g_hat[0] * w[0] + g_hat[1] * w[1] + g_hat[2] * w[2] + g_hat[3] * w[3]
-    v_r = -gw * math.tanh(s * gw / g["eps_v"])                       # (20), tanh
+    v_r = -gw * math.tanh(s * gw / width(gw, g, robust))              # (20), tanh
     v = -g["gamma0"] * s + v_a + v_r                                 # (18)
     return float(v), float(s), phv, w
 
 
 def law(x1, x2, yd, yd_dot, yd_ddot, p_hat, g_hat, g, regressor):
     """Continuous controller (8), (9), (17)-(22). Returns (v, s, p_hat_dot, g_hat_dot)."""
-    v, s, phv, w = _signals(x1, x2, yd, yd_dot, yd_ddot, p_hat, g_hat, g, regressor)
+    v, s, phv, w = signals(x1, x2, yd, yd_dot, yd_ddot, p_hat, g_hat, g, regressor)
     g1, g2, h1, h2 = g["gamma1"], g["gamma2"], g["h1"], g["h2"]
     p_dot = np.array([g1 * s * phv[i] - h1 * g1 * p_hat[i] for i in range(3)])      # (21)
     g_dot = np.array([g2 * abs(s) * w[i] - h2 * g2 * g_hat[i] for i in range(4)])   # (22)
     return v, s, p_dot, g_dot
 
 
-def step(x1, x2, yd, yd_dot, yd_ddot, p_hat, g_hat, g, regressor, discretization):
+def step(x1, x2, yd, yd_dot, yd_ddot, p_hat, g_hat, g, regressor, discretization, robust="paper",
+         saturate=False):
     """One sample of the C contract (pam_ftc.h): v, s from the estimates held at the start,
     then the estimates advanced over ts by Euler, or exactly ("exact": s*phi and |s|*w held,
-    x' = b - a*x solved over ts). Returns (v, s, p_hat_next, g_hat_next)."""
-    v, s, phv, w = _signals(x1, x2, yd, yd_dot, yd_ddot, p_hat, g_hat, g, regressor)
+    x' = b - a*x solved over ts). Returns (v, s, p_hat_next, g_hat_next).
+
+    saturate: the returned v is the law's v clipped to [-u_max, u_max]; when the law's |v| > u_max
+    the forcing s*phi, |s|*w is off for this sample (anti-windup): the estimates only leak."""
+    v, s, phv, w = signals(x1, x2, yd, yd_dot, yd_ddot, p_hat, g_hat, g, regressor, robust)
+    on = 1.0
+    if saturate:
+        u_max = g["u_max"]
+        on = 1.0 if abs(v) <= u_max else 0.0
+        v = max(-u_max, min(u_max, v))
     ts, g1, g2, h1, h2 = g["ts"], g["gamma1"], g["gamma2"], g["h1"], g["h2"]
     if discretization == "euler":
-        pn = [p_hat[i] + ts * (g1 * s * phv[i] - h1 * g1 * p_hat[i]) for i in range(3)]
-        gn = [g_hat[i] + ts * (g2 * abs(s) * w[i] - h2 * g2 * g_hat[i]) for i in range(4)]
+        pn = [p_hat[i] + ts * (on * g1 * s * phv[i] - h1 * g1 * p_hat[i]) for i in range(3)]
+        gn = [g_hat[i] + ts * (on * g2 * abs(s) * w[i] - h2 * g2 * g_hat[i]) for i in range(4)]
     elif discretization == "exact":
         kp, kg = -math.expm1(-h1 * g1 * ts), -math.expm1(-h2 * g2 * ts)
-        pn = [p_hat[i] + kp * (s * phv[i] / h1 - p_hat[i]) for i in range(3)]
-        gn = [g_hat[i] + kg * (abs(s) * w[i] / h2 - g_hat[i]) for i in range(4)]
+        pn = [p_hat[i] + kp * (on * s * phv[i] / h1 - p_hat[i]) for i in range(3)]
+        gn = [g_hat[i] + kg * (on * abs(s) * w[i] / h2 - g_hat[i]) for i in range(4)]
     else:
         raise ValueError(f"unknown discretization {discretization!r}")
     return v, s, np.array(pn), np.array(gn)
@@ -166,9 +207,10 @@ def closed_loop_rhs(prm, t, X, plant="linear", regressor=None):
 
 
 def simulate_sampled(prm, plant="linear", regressor=None, discretization=None, horizon=None,
-                     substeps=4, rounding_seed=None):
+                     substeps=4, rounding_seed=None, robust=None, saturate=None):
     """Sampled-data loop: step() at t_k = k*ts, v held over [t_k, t_k + ts], plant integrated
-    by `substeps` classical RK4 steps. Records the estimates used at each sample.
+    by `substeps` classical RK4 steps. Records the estimates used at each sample (and v as sent,
+    i.e. clipped with saturation). robust, saturate: None takes the file's choice.
 
     rounding_seed: if given, every controller result (v, the next estimates) is moved by one ulp up
     or down at random each sample: an implementation as correct as this one that rounds
@@ -177,6 +219,8 @@ def simulate_sampled(prm, plant="linear", regressor=None, discretization=None, h
     one_ulp = lambda x: np.nextafter(x, np.where(noise.random(np.shape(x)) < 0.5, -np.inf, np.inf))
     regressor = regressor or prm["controller"]["regressor"]
     discretization = discretization or prm["controller"]["discretization"]
+    robust = robust or variant(prm)[0]
+    saturate = variant(prm)[1] if saturate is None else saturate
     horizon = prm["simulation"]["horizon"] if horizon is None else horizon
     g = gains(prm)
     ts = g["ts"]
@@ -191,7 +235,7 @@ def simulate_sampled(prm, plant="linear", regressor=None, discretization=None, h
     for k in range(N):
         tk = k * ts
         v, s, p_next, g_next = step(x1, x2, *reference(prm, tk), p_hat, g_hat, g,
-                                    regressor, discretization)
+                                    regressor, discretization, robust, saturate)
         if noise is not None:
             v, p_next, g_next = float(one_ulp(v)), one_ulp(np.asarray(p_next)), one_ulp(np.asarray(g_next))
         out["t"][k], out["x1"][k], out["x2"][k], out["v"][k], out["s"][k] = tk, x1, x2, v, s

@@ -32,6 +32,9 @@ DATA_TYPES = set("DdBbCGgSs")
 # libm symbols the single build may reference: tanh and expm1 are its own (pam_ftc_tanhf, pam_ftc_expm1f),
 # whose bits do not depend on the target's libm
 FLOAT_LIBM = {"sqrtf", "fabsf"}
+# and, in issue 11's variant trees, fminf (robust "sampled": the capped width; saturate: the limit) and
+# fmaxf (saturate): exact IEEE minNum/maxNum (C99 F.9.9.2-3), the same bits from every libm
+VARIANT_FLOAT_LIBM = {"fminf", "fmaxf"}
 DOUBLE_LIBM = {"tanh", "sqrt", "fabs", "exp", "expm1", "pow", "log", "log1p", "sin", "cos",
                "tan", "atan", "atan2", "cosh", "sinh", "fmod", "floor", "ceil", "hypot",
                "fmax", "fmin", "copysign"}

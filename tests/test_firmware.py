@@ -392,3 +392,49 @@ def test_help_documents_params_and_exit_codes():
     for cmd in ("build", "pil"):
         p = firmware_cli(cmd, "--help")
         assert p.returncode == 0 and "--params" in p.stdout and "exit status" in p.stdout
+
+
+# ---------------------------------------------------------------- issue 11 variant ----------
+
+def test_pil_sampled_saturated_bit_identical(tmp_path):
+    """robust "sampled" + saturate = true on the paper's file: the variant's float C on the M4 is bit
+    for bit the x86 build (300 random cases + the fixed ones, 2000 closed-loop steps); the step
+    reaches newlib's fminf/fmaxf (exact IEEE operations, as glibc's); both regimes of the valve
+    limit (|v| = PAM_FTC_V_MAX and below) and of the widening (capped by eps_w and not) ran."""
+    import oracle
+    from codegen.emit import render_tree, write_tree
+    from derivation.params import load_params
+    from firmware import analysis, inputs
+    from firmware.pil import read_results
+    path = tmp_path / "pil_sampled_sat.toml"
+    path.write_text(mutate_params("actuator", "saturate", "true", mutate_params("controller", "robust", '"sampled"')))
+    gen = tmp_path / "gen"
+    write_tree(render_tree(load_params(path)), gen)
+    source, out = gen / "c_f32" / "pam_ftc.c", tmp_path / "fw"
+    p = firmware_cli("pil", "--params", str(path), "--source", str(source), "--out", str(out),
+                     "--cases", "300", "--seq-len", "2000", "--reps", "5")
+    assert p.returncode == 0, p.stdout + p.stderr
+    r = json.loads((out / "report.json").read_text())["pil"]
+    assert r["source"] == str(source) and r["params"]["path"] == str(path)
+    assert r["bit_identical"] and r["rc_identical"] and r["complete"], r["steps"]
+    assert r["steps"]["sequence"] == 2000 and r["steps"]["cases"] == 300 + inputs.fixed_cases()
+    reach = analysis.reachable("pam_ftc_step", analysis.disassemble(out / "pil.elf"))
+    assert {"fminf", "fmaxf"} <= set(reach), reach
+
+    prm = oracle.load(path)
+    k = oracle.variant_constants(prm)
+    lim = np.float32(k["u_max"])
+    cases = np.fromfile(out / "pil" / "inputs" / inputs.CASES_FILE, dtype="<f4").reshape(-1, 20).astype(float)
+    res = {part: read_results(out / "pil" / "m4" / f"pil_{part}_out.txt") for part in ("seq", "cases")}
+    for part, rows in res.items():
+        v = rows[rows[:, 0] == 0, 1].view(np.float32)
+        assert np.all(np.abs(v) <= lim), part
+    v = res["cases"][res["cases"][:, 0] == 0, 1].view(np.float32)
+    assert np.sum(np.abs(v) == lim) > 300 and np.sum(np.abs(v) < lim) > 300
+    capped = 0
+    for z in cases[res["cases"][:, 0] == 0]:
+        g = {**dict(zip(inputs.GAIN_NAMES, z[12:20])), **k}
+        w = oracle.signals(*z[:5], z[5:8], z[8:12], g, "paper", "sampled")[3]
+        gw = float(np.dot(z[8:12], w))
+        capped += 2 * g["ts"] * g["b"] * gw * gw > g["eps_w"]
+    assert 30 < capped < len(v) - 1000, (capped, len(v))   # capped: the random cases (huge G^T w)

@@ -199,3 +199,93 @@ def test_sil_under_asan_ubsan(tmp_path, precision):
     assert len(libs) == 1, libs
     undefined = run(["nm", "-D", "--undefined-only", libs[0]]).stdout
     assert "__asan_" in undefined and "__ubsan_handle_" in undefined, undefined
+
+
+# ---------------------------------------------------------------------------------------------
+# (a') issue 11: the fuzzer over a robust "sampled" + saturated tree
+# ---------------------------------------------------------------------------------------------
+
+def sampled_saturated_tree(tmp_path: Path) -> Path:
+    """A params copy with robust "sampled" and saturate = true, its C generated into tmp_path."""
+    from conftest import mutate_params
+    from codegen.emit import render_tree, write_tree
+    from derivation.params import load_params
+    text = mutate_params("controller", "robust", '"sampled"')
+    path = tmp_path / "fuzz_sampled_sat.toml"
+    path.write_text(mutate_params("actuator", "saturate", "true", text))
+    out = tmp_path / "generated"
+    write_tree(render_tree(load_params(path)), out)
+    return out
+
+
+def test_fuzz_smoke_sampled_saturated(tmp_path):
+    """Both builds of a sampled + saturated tree, the smoke size: no finding under the harness's
+    contract (state unchanged on error, finite outputs on OK, |v| <= PAM_FTC_V_MAX on OK)."""
+    gen = sampled_saturated_tree(tmp_path)
+    for build in BUILDS:
+        header = (gen / build / "pam_ftc.h").read_text()
+        assert "#define PAM_FTC_V_MAX" in header and "#define PAM_FTC_EPS_W" in header
+    p, summary = fuzz(tmp_path, gen, SMOKE_RUNS)
+    assert p.returncode == 0, show(p)
+    results = {r["build"]: r for r in summary["results"]}
+    assert sorted(results) == sorted(BUILDS), summary
+    for r in results.values():
+        assert r["ok"] and not r["findings"] and r["executions"] >= SMOKE_RUNS, r
+        assert r["variant"] == {"robust": "sampled", "saturate": True}, r
+    assert "robust sampled, saturated" in p.stdout
+
+
+def test_fuzz_reports_a_command_beyond_the_valve_limit(tmp_path):
+    """Negative control: a copy of the sampled + saturated float build whose step returns OK with
+    v one float step beyond PAM_FTC_V_MAX when it saturates must be a finding, trapped by the
+    harness's valve-limit check (compiled in for saturated builds) and by no other."""
+    gen = sampled_saturated_tree(tmp_path)
+    src = gen / "c_f32"
+    original = (src / "pam_ftc.c").read_text()
+    (src / "pam_ftc.c").write_text("#define pam_ftc_step pam_ftc_step_orig\n" + original + textwrap.dedent("""
+        #undef pam_ftc_step
+        int pam_ftc_step(pam_ftc_state *st, const pam_ftc_gains *g,
+                         const pam_ftc_input *in, pam_ftc_output *out)
+        {
+            int rc = pam_ftc_step_orig(st, g, in, out);
+            if (rc == PAM_FTC_OK && out->v == PAM_FTC_V_MAX) {
+                out->v = nextafterf(out->v, 1.0f);  /* the deliberate bug */
+            }
+            return rc;
+        }
+        """))
+    p, summary = fuzz(tmp_path, gen, 50_000, builds=["c_f32"])
+    assert p.returncode == 1, show(p)
+    (r,) = summary["results"]
+    assert not r["ok"] and r["findings"], r
+    assert all(Path(f).is_relative_to(tmp_path) for f in r["findings"]), r
+    harness = (ROOT / "fuzz" / "pam_ftc_fuzz.c").read_text().splitlines()
+    line = next(i for i, s in enumerate(harness, 1) if "REQUIRE(v_within_limit(out));" in s)
+    assert f"pam_ftc_fuzz.c:{line}:" in Path(r["log"]).read_text(), r["log"]
+
+
+@pytest.mark.parametrize("robust,saturate", [("sampled", False), ("paper", True), ("sampled", True)])
+def test_variant_single_build_symbols(robust, saturate, tmp_path):
+    """The float build of each issue-11 variant, -O0 and -O2 under the strict flags: no heap, no
+    stdio, no writable file-scope data, and no libm beyond test_codegen_c's FLOAT_LIBM and the
+    exact VARIANT_FLOAT_LIBM (fminf for the sampled width or the limit, fmaxf for the limit)."""
+    from conftest import mutate_params
+    from codegen.emit import render_tree, write_tree
+    from derivation.params import load_params
+    from test_codegen_c import (DATA_TYPES, DOUBLE_LIBM, FLOAT_LIBM, FORBIDDEN_CALLS, STRICT,
+                                VARIANT_FLOAT_LIBM, nm_symbols, undefined)
+    require("gcc")
+    path = tmp_path / "sym.toml"
+    path.write_text(mutate_params("actuator", "saturate", "true" if saturate else "false",
+                                  mutate_params("controller", "robust", f'"{robust}"')))
+    write_tree(render_tree(load_params(path)), tmp_path / "gen")
+    for opt in ("-O0", "-O2"):
+        obj = tmp_path / f"step{opt}.o"
+        p = run(["gcc", *STRICT, opt, "-c", tmp_path / "gen" / "c_f32" / "pam_ftc.c", "-o", obj])
+        assert p.returncode == 0, show(p)
+        und = undefined(obj)
+        assert und <= FLOAT_LIBM | VARIANT_FLOAT_LIBM, sorted(und - FLOAT_LIBM - VARIANT_FLOAT_LIBM)
+        assert not und & (DOUBLE_LIBM | FORBIDDEN_CALLS), sorted(und & (DOUBLE_LIBM | FORBIDDEN_CALLS))
+        assert not [s for s in nm_symbols(obj) if s[0] in DATA_TYPES]
+        if opt == "-O0":            # the variant's operations are really calls here
+            assert ("fmaxf" in und) == saturate and "fminf" in und, und

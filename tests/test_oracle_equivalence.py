@@ -10,22 +10,25 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import re
 
 import numpy as np
 import pytest
 import sympy as sp
 
 import oracle
-from conftest import PAPER, ROOT
+from conftest import PAPER, ROOT, mutate_params
 from codegen.error_bound import running_error_bound
-from codegen.functions import closed_loop_rhs, controller_step
+from codegen.emit import render_tree, write_tree
+from codegen.functions import closed_loop_rhs, constant_values, controller_step
 from codegen.loader import CController
 from derivation import symbols as S
 from derivation.control_law import TS, controller_step as sym_step
 from derivation.params import load_params
-from simulation.metrics import single_settled_s
+from simulation.metrics import chattering, single_settled_s
 from simulation.sil import run_sil
 from test_codegen_equivalence import random_inputs
+from test_variants_issue11 import random_inputs as random_inputs_11
 
 PRM = oracle.load(PAPER)
 GAIN_NAMES = ("lambda_s", "gamma0", "gamma1", "gamma2", "h1", "h2", "eps_v", "ts")
@@ -194,3 +197,170 @@ def test_sil_single_within_tolerance(paper_runs):
     late = sil["t"] >= settled
     for key in ("x1", "x2", "v", "p_hat", "g_hat"):
         assert np.max(np.abs(np.asarray(single[key])[late] - np.asarray(sil[key])[late])) <= 1e-4, key
+
+
+# ---- issue 11: robust 'paper' | 'sampled' x saturate false | true ---------------------------------
+
+VARIANTS_11 = [("paper", False), ("sampled", False), ("paper", True), ("sampled", True)]
+
+
+def variant_text(robust: str, saturate: bool) -> str:
+    text = mutate_params("controller", "robust", f'"{robust}"')
+    text = mutate_params("actuator", "saturate", "true" if saturate else "false", text)
+    return mutate_params("scenario", "name", f'"oracle variant {robust} {saturate}"', text)
+
+
+@pytest.fixture(scope="module", params=VARIANTS_11, ids=[f"{r}-{'sat' if s else 'nosat'}" for r, s in VARIANTS_11])
+def variant_tree(request, tmp_path_factory):
+    """A params copy selecting the variant, its generated tree (double and single) and the oracle's view."""
+    robust, saturate = request.param
+    tmp = tmp_path_factory.mktemp("oracle11")
+    path = tmp / f"o11_{robust}_{int(saturate)}.toml"
+    path.write_text(variant_text(robust, saturate))
+    params = load_params(path)
+    write_tree(render_tree(params), tmp / "gen")
+    prm = oracle.load(path)
+    assert oracle.variant(prm) == (robust, saturate)
+    return {"robust": robust, "saturate": saturate, "params": params, "prm": prm, "gen": tmp / "gen",
+            "lib": tmp / "lib", "constants": constant_values(params)}
+
+
+def variant_inputs(n: int, seed: int) -> np.ndarray:
+    """Half wide_inputs (|v| mostly far beyond any valve limit), half near the reference with small
+    estimates (test_variants_issue11.random_inputs: |v| mostly within 0.5 V, widening capped or not)."""
+    return np.concatenate([wide_inputs(n // 2, seed), random_inputs_11(n - n // 2, seed + 1)])
+
+
+def variant_bounds(vt: dict, z_all: np.ndarray, unit: float, eta: float, libm_units: float | None = None):
+    """codegen.error_bound's running bound of the variant's step (its constants as further inputs)."""
+    c = vt["params"].controller
+    f = controller_step(c.regressor, c.discretization, vt["robust"], vt["saturate"])
+    cols = [z_all[:, i:i + 1] for i in range(5)] + [z_all[:, 5:8], z_all[:, 8:12]] + \
+        [z_all[:, i:i + 1] for i in range(12, 20)] + [np.full((len(z_all), 1), x) for x in vt["constants"]]
+    kw = {} if libm_units is None else {"libm_units": libm_units}
+    return running_error_bound(f, cols, unit=unit, eta=eta, **kw)[1]
+
+
+def oracle_variant_step(vt: dict, z: np.ndarray, robust=None, saturate=None) -> np.ndarray:
+    """oracle.step at a layout-order input with the oracle's own constants b, eps_w, u_max of the file."""
+    g = {**dict(zip(GAIN_NAMES, z[12:20])), **oracle.variant_constants(vt["prm"])}
+    c = vt["prm"]["controller"]
+    robust = vt["robust"] if robust is None else robust
+    saturate = vt["saturate"] if saturate is None else saturate
+    v, s, p, G = oracle.step(*z[:5], z[5:8], z[8:12], g, c["regressor"], c["discretization"], robust, saturate)
+    return np.array([v, s, *p, *G])
+
+
+def regimes(vt: dict, z: np.ndarray) -> tuple[bool, bool]:
+    """(saturated, widening capped) at z, from the oracle: |v| of the law > u_max, 2 ts b (G^T w)^2 > eps_w."""
+    g = {**dict(zip(GAIN_NAMES, z[12:20])), **oracle.variant_constants(vt["prm"])}
+    v, _, _, w = oracle.signals(*z[:5], z[5:8], z[8:12], g, vt["prm"]["controller"]["regressor"], vt["robust"])
+    gw = float(np.dot(z[8:12], w))
+    return abs(v) > g["u_max"], 2 * g["ts"] * g["b"] * gw * gw > g["eps_w"]
+
+
+def test_oracle_variant_constants_are_the_headers(variant_tree):
+    """b, eps_w, u_max computed by the oracle from the file equal the generated header's macros."""
+    header = (variant_tree["gen"] / "c" / "pam_ftc.h").read_text()
+    macros = {m: float(x) for m, x in re.findall(r"#define PAM_FTC_(\w+) ([-+0-9.e]+)\n", header)}
+    k = oracle.variant_constants(variant_tree["prm"])
+    assert ("INPUT_GAIN_MAX" in macros) == ("EPS_W" in macros) == (variant_tree["robust"] == "sampled")
+    assert ("V_MAX" in macros) == variant_tree["saturate"]
+    if variant_tree["robust"] == "sampled":
+        assert macros["INPUT_GAIN_MAX"] == pytest.approx(k["b"], rel=1e-15)
+        assert macros["EPS_W"] == k["eps_w"]
+    if variant_tree["saturate"]:
+        assert macros["V_MAX"] == k["u_max"]
+
+
+def test_generated_double_variant_vs_oracle(variant_tree):
+    """The double C of each variant against oracle.step, 6000 steps, the norm of this module."""
+    vt = variant_tree
+    lib = CController(vt["gen"] / "c", build_dir=vt["lib"])
+    z_all = variant_inputs(6_000, 31)
+    E_all = variant_bounds(vt, z_all, 2.0**-53, 2.0**-1075, 4.0)
+    loose = sat = capped = moved = 0
+    for z, E in zip(z_all, E_all):
+        rc, y = lib.step_vector(z)
+        ref = oracle_variant_step(vt, z)
+        assert rc == 0 and close(y, ref, E), (z, y, ref, E)
+        loose += not close(y, ref, 0 * E)
+        s_, c_ = regimes(vt, z)
+        sat, capped = sat + s_, capped + c_
+        moved += not close(ref, oracle_variant_step(vt, z, "paper", False), E)
+    n = len(z_all)
+    assert loose < 0.05 * n
+    if vt["saturate"]:
+        assert 0.2 * n < sat < 0.8 * n          # both regimes of the valve limit were exercised
+    if vt["robust"] == "sampled":
+        assert 0.1 * n < capped < 0.9 * n       # the widening both capped by eps_w and not
+    if vt["robust"] == "sampled" or vt["saturate"]:
+        assert moved > 0.2 * n                  # the variant computes something else than the paper's step
+    else:
+        assert moved == 0
+
+
+def test_generated_single_variant_vs_oracle(variant_tree):
+    """The float C of each variant within the running-error bound of the oracle's double value, +1e-12
+    relative (the rule of test_generated_single_vs_oracle)."""
+    vt = variant_tree
+    lib = CController(vt["gen"] / "c_f32", build_dir=vt["lib"])
+    z_all = variant_inputs(4_000, 32).astype(np.float32).astype(np.float64)
+    bounds = variant_bounds(vt, z_all, 2.0**-24, 2.0**-150)
+    checked = 0
+    for z, bound in zip(z_all, bounds):
+        rc, y = lib.step_vector(z)
+        if rc == 5:
+            continue
+        ref = oracle_variant_step(vt, z)
+        assert rc == 0 and np.all(np.abs(y - ref) <= bound + 1e-12 * np.abs(ref)), (z, y, ref, bound)
+        if vt["saturate"]:
+            assert abs(y[0]) <= np.float32(oracle.variant_constants(vt["prm"])["u_max"])
+        checked += 1
+    assert checked > 0.9 * len(z_all)
+
+
+@pytest.mark.parametrize("saturate", [False, True], ids=["nosat", "sat"])
+def test_sil_sampled_matches_oracle_whole_run(saturate, tmp_path):
+    """Section 5 as printed (x1(0) = 3 rad) with robust 'sampled': the loop does not chatter (0
+    alternations, simulation.metrics.chattering, where the paper's term has its chaotic window), so
+    the bound the paper variant meets only outside that window holds over the WHOLE run: 1e-9 on every
+    signal, the final state to 1e-12. With saturation (the paper's scenario is infeasible within
+    0.5 V: the joint drifts away, to |x1| ~ 3e3 rad) the same, but the final state to 1e-12 relative
+    to its size (measured: 8 ulp of 3343 rad); |v| <= u_max, and on every saturated sample the
+    estimates only leak (anti-windup)."""
+    path = tmp_path / "sampled.toml"
+    path.write_text(variant_text("sampled", saturate))
+    params, prm = load_params(path), oracle.load(path)
+    sil = run_sil(params, "double", cache=tmp_path / "sil")
+    ref = oracle.simulate_sampled(prm)
+    assert sil["stopped"] is None and len(sil["t"]) == len(ref["t"]) == round(params.simulation.horizon /
+                                                                             params.simulation.ts)
+    assert chattering(ref)["alternations"] == 0 == chattering(sil)["alternations"]
+    assert all(d <= 1e-9 for d in max_diff(sil, ref).values()), max_diff(sil, ref)
+    scale = max(1.0, float(np.max(np.abs(ref["x_final"])))) if saturate else 1.0
+    assert np.max(np.abs(sil["x_final"] - ref["x_final"])) <= 1e-12 * scale
+    if saturate:
+        u_max = oracle.variant_constants(prm)["u_max"]
+        v = np.abs(sil["v"])
+        assert np.max(v) <= u_max and np.mean(v == u_max) > 0.5
+        on = v[:-1] == u_max                # a saturated sample k: k -> k+1 only leaks
+        for key in ("p_hat", "g_hat"):
+            est = np.abs(sil[key])
+            assert np.all(est[1:][on] <= est[:-1][on]), key
+
+
+def test_sil_shipped_joint_matches_oracle_whole_run(tmp_path):
+    """The second shipped joint (params/festo-dmsp20-elbow.toml: SI, 500 Hz, robust 'sampled' with
+    saturation) as it stands: no chattering, 1e-9 on every signal over the whole run, the final state
+    to 1e-12, and the command within its valve limit."""
+    path = ROOT / "params" / "festo-dmsp20-elbow.toml"
+    params, prm = load_params(path), oracle.load(path)
+    assert oracle.variant(prm) == ("sampled", True)
+    sil = run_sil(params, "double", cache=tmp_path / "sil")
+    ref = oracle.simulate_sampled(prm)
+    assert sil["stopped"] is None and len(sil["t"]) == len(ref["t"])
+    assert chattering(ref)["alternations"] == 0 == chattering(sil)["alternations"]
+    assert all(d <= 1e-9 for d in max_diff(sil, ref).values()), max_diff(sil, ref)
+    assert np.max(np.abs(sil["x_final"] - ref["x_final"])) <= 1e-12
+    assert np.max(np.abs(sil["v"])) <= oracle.variant_constants(prm)["u_max"]
