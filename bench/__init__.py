@@ -9,10 +9,15 @@ step         the controller step in C: callgrind instructions per call (determin
              with the same flags and driven by the same C harness (bench/harness.c) through the same
              1024 records of the params file's closed loop. Every variant's outputs are checked against
              the independent oracle (tests/oracle.py) before anything is timed, and the validating
-             variants' error codes against the generated code's on a set of invalid inputs.
+             variants' error codes against the generated code's on a set of invalid inputs. The law
+             is the file's (regressor, discretization, robust term, saturation; CasADi's and SymPy's
+             C with its constants b, eps_w, u_max bound); the hand-written baselines implement
+             paper/euler with the paper's robust term and no saturation (for another law: shown,
+             not required to agree).
 closed_loop  the params file's horizon at its rate 1/ts: the SIL loop (generated C in a Python loop), CasADi's RK4
-             loop, SciPy solve_ivp of the oracle's continuous closed loop, and the same SIL loop
-             entirely in C (bench/sil_loop.c), with their agreement.
+             loop, SciPy solve_ivp of the oracle's continuous closed loop, the same SIL loop
+             entirely in C (bench/sil_loop.c) and the oracle's own sampled loop (the file's robust
+             term and saturation), with their agreement.
 tools        wall time of `python -m codegen` and `python -m derivation` on the same params file.
 m4           instructions per step on the emulated Cortex-M4 (firmware/ PIL harness), or what the
              firmware report of the same params file says (--quick).
@@ -44,16 +49,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import (BASELINE_LAW, BENCH, CFLAGS, GAIN_NAMES, LDFLAGS, LIBS, N_RECORDS,  # noqa: F401
-                   OUTPUT_NAMES, RECORD_NAMES, ROOT, SCHEMA, TOL, Trees, _stats, law, log, rate, shown)
+from .base import (BASELINE_LAW, BENCH, CFLAGS, GAIN_NAMES, LAW_KEYS, LDFLAGS, LIBS, N_RECORDS,  # noqa: F401
+                   OUTPUT_NAMES, RECORD_NAMES, ROOT, SCHEMA, TOL, Trees, _stats, law, law_label, log, rate, shown)
 from .compile import (_run, build_variant, callgrind, compile_exe, defined_symbols,  # noqa: F401
                       harness_outputs, time_once)
 from .loop import bench_closed_loop
 from .m4 import bench_m4, m4_report, m4_section, m4_targets
 from .records import (compare_cases, componentwise_error, make_cases, make_probes,  # noqa: F401
-                      make_records, normwise_error, oracle_outputs, write_cases, write_records)
+                      make_records, normwise_error, oracle_outputs, oracle_variant, write_cases, write_records)
 from .step import NothingToTime, bench_step, usable_records  # noqa: F401
-from .variants import Variant, emit_casadi, emit_sympy, null_variant, variants  # noqa: F401
+from .variants import Variant, emit_casadi, emit_sympy, null_variant, peer_constants, variants  # noqa: F401
 
 
 def bench_tools(params, repeats: int) -> dict:
@@ -76,10 +81,13 @@ def targets(step: dict | None, loop: dict | None) -> list[dict]:
     if step:
         v = step["variants"]
         ir = {k: x["callgrind"]["ir_per_call"] for k, x in v.items()}
+        lw = step.get("law", {})
+        other = ("" if lw.get("baselines_apply", True) else
+                 f" (the baseline computes {lw['baselines_label']}; the file's law is {lw['params_label']})")
         for gen, base in (("gen_double", "baseline_double"), ("gen_single", "baseline_single")):
             r = ir[gen] / ir[base]
             t.append({"target": f"{gen} instructions <= 1.10 x {base} (x86-64)", "value": r, "goal": 1.10,
-                      "met": r <= 1.10, "detail": f"{ir[gen]:.1f} vs {ir[base]:.1f} Ir/call"})
+                      "met": r <= 1.10, "detail": f"{ir[gen]:.1f} vs {ir[base]:.1f} Ir/call" + other})
         for gen in ("gen_double", "gen_double_core"):
             for peer in ("casadi_emitted", "sympy_cse"):
                 r = ir[gen] / ir[peer]
@@ -146,8 +154,7 @@ def run(params, quick: bool = False, calls: int | None = None, repeats: int | No
               "inputs": {"params": shown(params.path), "params_sha256": params.sha256,
                          "scenario": params.scenario.name, "ts": params.simulation.ts,
                          "rate": rate(params.simulation.ts), "horizon": params.simulation.horizon,
-                         "controller": {"regressor": params.controller.regressor,
-                                        "discretization": params.controller.discretization},
+                         "controller": dict(zip(LAW_KEYS, law(params))),
                          "generated": {"c": shown(trees.double), "c_f32": shown(trees.single)},
                          "generated_sha256": digest()},
               "sections": list(sections)}

@@ -56,9 +56,14 @@ def step_table(step: dict, inputs: dict) -> list[str]:
     lines.append("threshold probes (status codes, not required to agree): " + "; ".join(
         f"{p['input'].split(',')[0]}: " + ", ".join(f"{k}={v}" for k, v in p.items() if k != "input")
         for p in step["threshold_probes"]["cases"]))
-    if not step.get("law", {}).get("baselines_apply", True):
-        lines.append(f"the hand-written baselines implement {'/'.join(step['law']['baselines'])}, the params file's "
-                     f"law is {'/'.join(step['law']['params'])}: their agreement is reported, not required")
+    lw = step.get("law", {})
+    if lw.get("params_label"):
+        lines.append(f"law: {lw['params_label']}" + (
+            f"; {lw['saturated_records']} of {step['records']['n']} records saturate (v at +-u_max = "
+            f"{lw['constants']['u_max']:g} V, adaptation off)" if lw.get("saturated_records") is not None else ""))
+    if not lw.get("baselines_apply", True):
+        lines.append(f"the hand-written baselines implement {lw['baselines_label']}; the params file's "
+                     f"law is {lw['params_label']}: their agreement is reported, not required")
     return lines
 
 
@@ -77,6 +82,8 @@ def loop_table(loop: dict, inputs: dict) -> list[str]:
                      + (f"   nfev {r['nfev']}" if "nfev" in r else ""))
     for method, why in (loop.get("scipy_failed") or {}).items():
         lines.append(f"  solve_ivp {method} failed: {why}")
+    if loop.get("oracle_sampled_failed"):
+        lines.append(f"  the oracle's sampled loop failed: {loop['oracle_sampled_failed']}")
     late_from = loop["accuracy"].get("late_from")
     for k, v in loop["accuracy"].items():
         if isinstance(v, dict) and "x1" in v:

@@ -52,11 +52,20 @@ def rate(ts: float) -> str:
     return f"{hz / 1000:.4g} kHz" if hz >= 1000 else f"{hz:.4g} Hz"
 
 
-def law(params) -> tuple[str, str]:
-    return params.controller.regressor, params.controller.discretization
+def law(params) -> tuple[str, str, str, bool]:
+    """The params file's step: (regressor, discretization, robust, saturate)."""
+    c = params.controller
+    return c.regressor, c.discretization, c.robust, bool(params.actuator.saturate)
 
 
-BASELINE_LAW = ("paper", "euler")     # what bench/baseline/baseline.c implements
+BASELINE_LAW = ("paper", "euler", "paper", False)     # what bench/baseline/baseline.c implements
+LAW_KEYS = ("regressor", "discretization", "robust", "saturate")
+
+
+def law_label(lw) -> str:
+    """A law as the report names it: 'paper/euler, robust paper, unsaturated'."""
+    regressor, discretization, robust, saturate = lw
+    return f"{regressor}/{discretization}, robust {robust}, {'saturated' if saturate else 'unsaturated'}"
 
 
 def shown(path) -> str:

@@ -1,4 +1,4 @@
-"""Section 2: the params file's closed loop, run and timed five ways, with their agreement."""
+"""Section 2: the params file's closed loop, run and timed six ways, with their agreement."""
 from __future__ import annotations
 
 import contextlib
@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import BENCH, Trees, _stats, _stopped, load_oracle, log, rate
+from .base import BENCH, Trees, _stats, _stopped, law, law_label, load_oracle, log, rate
 from .compile import _run, compile_exe
 
 
@@ -47,7 +47,7 @@ def _sil_c(params, work: Path, trees: Trees, substeps: int, n: int, repeats: int
 
 
 def bench_closed_loop(params, work: Path, horizon: float, repeats: int, trees: Trees) -> dict:
-    """The closed loop of the params file over ``horizon`` at its rate 1/ts, five ways. A loop that
+    """The closed loop of the params file over ``horizon`` at its rate 1/ts, six ways. A loop that
     diverges is a finding: every run is cut to the samples the SIL run completed, and a SciPy run
     that fails is reported as failed."""
     import casadi as ca
@@ -118,6 +118,23 @@ def bench_closed_loop(params, work: Path, horizon: float, repeats: int, trees: T
         runs[f"scipy_{method.lower()}"] = {"what": what, "steps": n, "nfev": int(sol.nfev),
                                            "seconds": _stats(t_sp)}
 
+    # the same sampled loop as the SIL, independently: the oracle's step with the file's law (robust
+    # term, saturation) and its own RK4 of the plant; timed once (its speed is not the point)
+    robust, saturate = oracle.variant(prm)
+    log(f"the oracle's sampled loop (tests/oracle.py simulate_sampled, robust {robust}"
+        f"{', saturated' if saturate else ''}) ...")
+    oracle_failed = None
+    try:
+        with np.errstate(all="ignore"):
+            osamp, t_os = _timed(lambda: oracle.simulate_sampled(prm, horizon=horizon_run, robust=robust,
+                                                                  saturate=saturate), 1)
+        runs["oracle_sampled"] = {"what": "tests/oracle.py simulate_sampled (Python): the same sampled loop as the "
+                                          f"SIL, robust {robust}, saturate {str(saturate).lower()}, 4 RK4 substeps",
+                                  "steps": n, "seconds": _stats(t_os)}
+    except (ArithmeticError, ValueError) as exc:      # a diverging loop overflows the Python floats
+        osamp, oracle_failed = None, f"{type(exc).__name__}: {exc}"[:300]
+        log(f"the oracle's sampled loop failed: {oracle_failed}")
+
     for r in runs.values():
         med = r["seconds"]["median"]
         r["steps_per_second"] = r["steps"] / med
@@ -143,6 +160,11 @@ def bench_closed_loop(params, work: Path, horizon: float, repeats: int, trees: T
     sol = {m: scipy_sol[m].y.T for m in scipy_sol}
     pairs = {"scipy_rk45_vs_scipy_lsoda": ("RK45", "LSODA"), "casadi_rk4_vs_scipy_lsoda": (rk4, "LSODA"),
              "casadi_rk4_vs_scipy_rk45": (rk4, "RK45"), "sil_vs_scipy_lsoda (sampling effect)": (sil_x, "LSODA")}
+    continuous_law = (" The continuous runs integrate the continuous law (18)-(22) with eq (20)'s width eps_v "
+                      f"and no valve limit; the file's law ({law_label(law(params))}) exists only in the sampled "
+                      "loop, so the SIL's difference from them also holds that law's effect; "
+                      "sil_vs_oracle_sampled compares the same sampled loop."
+                      if law(params)[2:] != ("paper", False) else "")
     accuracy = {
         "note": f"max |difference| over the {hz} grid (rad, rad/s), over the whole run and after t = "
                 f"{late_from:g} s (the last nine tenths of the horizon: *_late). The continuous runs solve "
@@ -150,7 +172,7 @@ def bench_closed_loop(params, work: Path, horizon: float, repeats: int, trees: T
                 "different model, so its difference from the continuous runs is the sampling effect, not an "
                 "integration error; its integration error is estimated against the same loop with 32 RK4 "
                 f"substeps. The RK4 runs step h = ts = {ts:g} s, the SIL plant ts/4 = {ts / 4:g} s; the "
-                "largest differences are where the loop is fastest (t_of_max_x2).",
+                "largest differences are where the loop is fastest (t_of_max_x2)." + continuous_law,
         "late_from": late_from,
     }
     for name, (a, b) in pairs.items():
@@ -158,6 +180,10 @@ def bench_closed_loop(params, work: Path, horizon: float, repeats: int, trees: T
         b = sol.get(b)
         if a is not None and b is not None:
             accuracy[name] = dmax(a, b)
+    if osamp is not None:
+        ox = np.column_stack([osamp["x1"], osamp["x2"]])
+        accuracy["sil_vs_oracle_sampled (same sampled loop, independent oracle)"] = {
+            **dmax(sil_x, ox), "v": float(np.nanmax(np.abs(osamp["v"][:n] - sil["v"][:n])))}
     accuracy["sil_integration_error (4 vs 32 substeps)"] = dmax(sil_x, c32[:, :2])
     accuracy["sil_c_vs_sil (same loop in C vs Python)"] = {**dmax(c4, sil_x),
                                                          "v": float(np.max(np.abs(c4[:n, 2] - sil["v"][:n])))}
@@ -165,7 +191,7 @@ def bench_closed_loop(params, work: Path, horizon: float, repeats: int, trees: T
     accuracy["x_final"] = {"sil": [float(v) for v in (sil.get("x_final", sil_x[-1]) if n == planned else sil_x[-1])],
                            "casadi_rk4": last(rk4), **{f"scipy_{m.lower()}": last(y) for m, y in sol.items()}}
     return {"horizon": horizon, "ts": ts, "rate": hz, "repeats": repeats, "planned_steps": planned,
-            "steps": n, "stopped": stopped, "scipy_failed": failed or None,
+            "steps": n, "stopped": stopped, "scipy_failed": failed or None, "oracle_sampled_failed": oracle_failed,
             "steps_definition": f"steps = horizon/ts = controller samples at {hz} (RK4: steps of h = ts); for "
                                 "SciPy the same number of grid points (it chooses its own steps: nfev)",
             "reference_for_speedup": "scipy_lsoda", "runs": runs, "accuracy": accuracy,

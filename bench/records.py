@@ -97,13 +97,28 @@ def write_cases(path: Path, cases: np.ndarray) -> None:
     np.concatenate(([float(len(cases))], cases.ravel())).astype("<f8").tofile(path)
 
 
-def oracle_outputs(gains: np.ndarray, rec: np.ndarray, regressor: str, discretization: str) -> np.ndarray:
-    """The independent oracle's step (tests/oracle.py, NumPy/Python) on every record: [n, 9]."""
+def oracle_variant(params) -> tuple[tuple, dict]:
+    """The params file's step as the oracle reads the raw TOML (tests/oracle.py variant,
+    variant_constants): ((regressor, discretization, robust, saturate), {b, eps_w, u_max})."""
+    oracle = load_oracle()
+    prm = oracle.load(params.path)
+    c = prm["controller"]
+    return (c["regressor"], c["discretization"], *oracle.variant(prm)), dict(oracle.variant_constants(prm))
+
+
+def oracle_outputs(gains: np.ndarray, rec: np.ndarray, regressor: str, discretization: str, robust: str = "paper",
+                   saturate: bool = False, constants: dict | None = None) -> np.ndarray:
+    """The independent oracle's step (tests/oracle.py, NumPy/Python) on every record: [n, 9].
+
+    constants: b, eps_w, u_max (oracle.variant_constants), read by the robust 'sampled' and
+    saturated variants only."""
     oracle = load_oracle()
     g = dict(zip(GAIN_NAMES, map(float, gains)))
+    g.update({k: float(v) for k, v in (constants or {}).items()})
     out = np.empty((len(rec), 9))
     for j, r in enumerate(rec):
-        v, s, pn, gn = oracle.step(*map(float, r[:5]), r[5:8], r[8:12], g, regressor, discretization)
+        v, s, pn, gn = oracle.step(*map(float, r[:5]), r[5:8], r[8:12], g, regressor, discretization, robust,
+                                   saturate)
         out[j] = [v, s, *pn, *gn]
     return out
 

@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import (BASELINE_LAW, CFLAGS, LDFLAGS, LIBS, OUTPUT_NAMES, ROOT, TOL, Trees, _stats, law, log,
-                   rate)
+from .base import (BASELINE_LAW, CFLAGS, LAW_KEYS, LDFLAGS, LIBS, OUTPUT_NAMES, ROOT, TOL, Trees, _stats, law,
+                   law_label, log, rate)
 from .compile import _cc, build_variant, callgrind, defined_symbols, harness_outputs, time_once
 from .records import (_same_bits, compare_cases, componentwise_error, make_cases, make_probes, make_records,
-                      normwise_error, oracle_outputs, write_cases, write_records)
+                      normwise_error, oracle_outputs, oracle_variant, write_cases, write_records)
 from .variants import emit_casadi, emit_sympy, null_variant, variants
 
 
@@ -49,11 +49,12 @@ def bench_step(params, work: Path, calls: int, repeats: int, trees: Trees) -> di
     rec_file, cases_file = work / "records.bin", work / "cases.bin"
     write_records(rec_file, gains, rec)
     log("emitting CasADi and SymPy C ...")
-    casadi_info = emit_casadi(work / "casadi", *law(params))
-    sympy_info = emit_sympy(work / "sympy", *law(params))
+    casadi_info = emit_casadi(work / "casadi", params)
+    sympy_info = emit_sympy(work / "sympy", params)
     vs, NULL_VARIANT = variants(work, trees), null_variant(trees)   # noqa: N806
     # the hand-written baselines implement BASELINE_LAW only: for another law they are timed, not checked
     baselines_apply = law(params) == BASELINE_LAW
+    file_law, base_law = law_label(law(params)), law_label(BASELINE_LAW)
     log(f"compiling {len(vs) + 1} harness executables ({' '.join(CFLAGS)}) ...")
     with concurrent.futures.ThreadPoolExecutor(max_workers=2) as ex:
         exes = dict(zip([v.name for v in vs] + [NULL_VARIANT.name],
@@ -66,10 +67,14 @@ def bench_step(params, work: Path, calls: int, repeats: int, trees: Trees) -> di
     write_cases(cases_file, cases)
 
     # --- correctness first: a wrong fast variant is worthless
-    log("checking every variant's outputs against the oracle ...")
-    ref = {"double": oracle_outputs(gains, rec, *law(params)),
-           "single": oracle_outputs(gains.astype(np.float32).astype(float), rec.astype(np.float32).astype(float),
-                                    *law(params))}
+    o_law, o_const = oracle_variant(params)      # the oracle's own reading of the TOML
+    log(f"checking every variant's outputs against the oracle ({law_label(o_law)}) ...")
+    f32 = lambda a: np.asarray(a, dtype=np.float32).astype(float)  # noqa: E731
+    ref = {"double": oracle_outputs(gains, rec, *o_law, constants=o_const),
+           "single": oracle_outputs(f32(gains), f32(rec), *o_law,
+                                    constants={k: float(f32(v)) for k, v in o_const.items()})}
+    # records on which the command saturates (the oracle's v at the limit): the anti-windup branch
+    saturated = int(np.count_nonzero(np.abs(ref["double"][:, 0]) >= o_const["u_max"])) if o_law[3] else None
     outputs, agreement = {}, {}
     for v in vs:
         o = harness_outputs(exes[v.name], "check", rec_file, work)
@@ -79,15 +84,16 @@ def bench_step(params, work: Path, calls: int, repeats: int, trees: Trees) -> di
         cw = componentwise_error(o[:, 1:], ref[v.precision])
         crit, tol = TOL[v.precision]
         agreement[v.name] = {
-            "reference": "tests/oracle.py step()" + (" on float-rounded inputs" if v.precision == "single" else ""),
+            "reference": f"tests/oracle.py step(), {law_label(o_law)}"
+                         + (" on float-rounded inputs" if v.precision == "single" else ""),
             "all_status_ok": ok_rc, "normwise_error": dict(zip(OUTPUT_NAMES, map(float, nw))),
             "max_normwise_error": float(nw.max()), "max_componentwise_error": cw,
             "criterion": crit, "tolerance": tol,
             "applies": baselines_apply or not v.fixed_law,
             "ok": ok_rc and bool((cw if crit == "componentwise" else nw.max()) <= tol)}
         if not agreement[v.name]["applies"]:
-            agreement[v.name]["note"] = (f"hand-written for regressor/discretization {'/'.join(BASELINE_LAW)}; "
-                                         f"the params file's law is {'/'.join(law(params))}: not required to agree")
+            agreement[v.name]["note"] = (f"hand-written for {base_law}; the params file's law is {file_law}: "
+                                         "not required to agree")
     for v in vs:                       # also against the generated build of the same precision
         gen = outputs["gen_double" if v.precision == "double" else "gen_single"]
         nw = float(normwise_error(outputs[v.name][:, 1:], gen[:, 1:]).max())
@@ -158,7 +164,10 @@ def bench_step(params, work: Path, calls: int, repeats: int, trees: Trees) -> di
             "agreement": agreement[v.name]}
     return {
         "baseline": "baseline_double",
-        "law": {"params": list(law(params)), "baselines": list(BASELINE_LAW), "baselines_apply": baselines_apply},
+        "law": {"params": dict(zip(LAW_KEYS, law(params))), "baselines": dict(zip(LAW_KEYS, BASELINE_LAW)),
+                "params_label": file_law, "baselines_label": base_law, "baselines_apply": baselines_apply,
+                "oracle": dict(zip(LAW_KEYS, o_law)), "constants": o_const,
+                "saturated_records": saturated},
         "records": rec_desc, "n_contract_cases": int(len(cases)) + 4,
         "compiler": {"cc": _cc(), "cflags": list(CFLAGS), "ldflags": list(LDFLAGS), "libs": list(LIBS)},
         "callgrind_method": "valgrind --tool=callgrind --collect-atstart=no --toggle-collect=<entry>: "

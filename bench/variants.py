@@ -6,7 +6,7 @@ import dataclasses
 import os
 from pathlib import Path
 
-from .base import BENCH, GAIN_NAMES, RECORD_NAMES, ROOT, Trees
+from .base import BENCH, GAIN_NAMES, RECORD_NAMES, ROOT, Trees, law, law_label
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,29 +73,58 @@ def null_variant(trees: Trees) -> Variant:
 
 
 
-def emit_casadi(folder: Path, regressor: str, discretization: str) -> dict:
-    """f.generate('casadi_step.c', {'with_header': True}) of codegen's step Function, into ``folder``."""
+def peer_constants(params) -> dict[str, float]:
+    """The compile-time constants of the params file's step (codegen.layout.step_constants order:
+    input_gain_max = b, eps_w for robust 'sampled'; u_max with saturation), as the generator
+    computes them (codegen.functions.constant_values): what the peers bind, like the generated C's
+    macros PAM_FTC_INPUT_GAIN_MAX, PAM_FTC_EPS_W, PAM_FTC_V_MAX."""
+    from codegen.functions import constant_values
+    from codegen.layout import step_constants
+    _, _, robust, saturate = law(params)
+    return dict(zip([m.name for m in step_constants(robust, saturate)], constant_values(params, robust, saturate)))
+
+
+def emit_casadi(folder: Path, params) -> dict:
+    """f.generate('casadi_step.c', {'with_header': True}) of codegen's step Function for the params
+    file's law (regressor, discretization, robust, saturate), into ``folder``. The variant's constant
+    inputs are bound to the file's values (SX evaluation: folded into the expression graph), so the
+    emitted pam_ftc_step has the contract's 15 inputs like every other variant."""
+    import casadi as ca
     from codegen.functions import controller_step
-    f = controller_step(regressor, discretization)
+    lw, consts = law(params), peer_constants(params)
+    f = controller_step(*lw)
+    n = f.n_in() - len(consts)
+    if consts:
+        sx = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(n)]
+        outs = f.call([*sx, *(ca.SX(v) for v in consts.values())])
+        f = ca.Function(f.name(), sx, ca.cse(outs), [f.name_in(i) for i in range(n)],
+                        [f.name_out(i) for i in range(f.n_out())])
     folder.mkdir(parents=True, exist_ok=True)
     with contextlib.chdir(folder):
         f.generate("casadi_step.c", {"with_header": True})
-    return {"function": f.name(), "n_instructions": int(f.n_instructions()),
+    return {"function": f.name(), "n_instructions": int(f.n_instructions()), "law": law_label(lw),
+            "constants_bound": consts,
             "signature": str(f).split(":", 1)[1].strip() if ":" in str(f) else str(f),
             "files": ["casadi_step.c", "casadi_step.h"]}
 
 
-def emit_sympy(folder: Path, regressor: str, discretization: str) -> dict:
-    """A C function from sympy.cse of the step's SymPy expressions, printed with sympy.ccode."""
+def emit_sympy(folder: Path, params) -> dict:
+    """A C function from sympy.cse of the step's SymPy expressions (derivation.control_law.controller_step
+    of the params file's law; v is the command as sent, limited with saturation), printed with
+    sympy.ccode; the variant's constants are const doubles of the file's values (repr: exact)."""
     import sympy as sp
     from sympy.printing.c import C99CodePrinter
     from derivation import symbols as S
     from derivation.control_law import TS, controller_step as sym_step
-    st = sym_step(regressor, discretization)
-    exprs = [st.law.v, st.law.s, *st.p_hat_next, *st.g_hat_next]
+    lw, consts = law(params), peer_constants(params)
+    regressor, discretization, robust, saturate = lw
+    st = sym_step(*lw)
+    exprs = [st.v, st.law.s, *st.p_hat_next, *st.g_hat_next]
     order = [S.x1, S.x2, S.x1d, S.x2d, S.x2d_dot, *S.p_hat, *S.g_hat, S.lambda_s, S.gamma0, S.gamma1,
              S.gamma2, S.h1, S.h2, S.eps_v, TS]
+    const_sym = {"input_gain_max": S.input_gain_max, "eps_w": S.eps_w, "u_max": S.u_max}
     cname = dict(zip(order, [*RECORD_NAMES, *GAIN_NAMES]))
+    cname.update({const_sym[k]: k for k in consts})
     free = set().union(*(e.free_symbols for e in exprs))
     assert free <= set(cname), free - set(cname)
 
@@ -106,10 +135,12 @@ def emit_sympy(folder: Path, regressor: str, discretization: str) -> dict:
     pr = Printer()
     repl, red = sp.cse(exprs, symbols=sp.numbered_symbols("t"))
     lines = ["/* sympy_step.c -- emitted by python -m bench: sympy.cse + sympy.ccode of",
-             f" * derivation.control_law.controller_step({regressor!r}, {discretization!r}): v, s, "
-             "p_hat_next, g_hat_next. */",
+             f" * derivation.control_law.controller_step({regressor!r}, {discretization!r}, {robust!r}, "
+             f"{saturate!r}): v, s, p_hat_next, g_hat_next. */",
              "#include <math.h>", "",
              "void sympy_step(const double *z, double *r)", "{"]
+    for name, value in consts.items():
+        lines.append(f"    const double {name} = {float(value)!r};   /* the params file's, bound */")
     for i, sym in enumerate(order):
         if sym in free:
             lines.append(f"    const double {cname[sym]} = z[{i}];")
@@ -120,4 +151,5 @@ def emit_sympy(folder: Path, regressor: str, discretization: str) -> dict:
     lines.append("}")
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "sympy_step.c").write_text("\n".join(lines) + "\n")
-    return {"cse_temporaries": len(repl), "sympy": sp.__version__, "file": "sympy_step.c"}
+    return {"cse_temporaries": len(repl), "sympy": sp.__version__, "file": "sympy_step.c", "law": law_label(lw),
+            "constants_bound": consts}

@@ -209,3 +209,59 @@ def test_bench_refuses_bad_input(tmp_path):
         assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr
     assert not (ROOT / "build" / "bench_bad_params").exists()
     assert list(tmp_path.iterdir()) == [bad]
+
+
+# ---------------------------------------------------------------- the issue-11 variants ----------
+
+GENERATED = {"gen_double", "gen_double_core", "gen_single", "gen_single_core", "casadi_emitted", "sympy_cse"}
+
+
+@pytest.fixture(scope="module")
+def variant_run(tmp_path_factory):
+    """python -m bench --quick on a copy of the paper's file with robust = "sampled", saturate = true."""
+    import os
+    from conftest import ROOT, mutate_params
+    text = None
+    for section, key, literal in (("controller", "robust", '"sampled"'), ("actuator", "saturate", "true"),
+                                  ("scenario", "paper_section5", "false")):
+        text = mutate_params(section, key, literal, text)
+    stem = f"bench_variant_{os.getpid()}"
+    tmp = tmp_path_factory.mktemp("bench_variant")
+    path, out = tmp / f"{stem}.toml", tmp / "bench.json"
+    path.write_text(text)
+    p = run_module("bench", "--quick", "--params", str(path), "--sections", "step,closed_loop", "--out", str(out))
+    result = _strict_json(out.read_text()) if out.exists() else None
+    yield p, result
+    shutil.rmtree(ROOT / "build" / stem, ignore_errors=True)
+
+
+def test_bench_follows_the_variant(variant_run):
+    p, result = variant_run
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    law = {"regressor": "paper", "discretization": "euler", "robust": "sampled", "saturate": True}
+    assert result["inputs"]["controller"] == law
+    step = result["step"]
+    assert step["law"]["params"] == law and step["law"]["oracle"] == law and step["law"]["baselines_apply"] is False
+    assert step["agreement_all_ok"] is True
+    for name in GENERATED:            # the generated C and both peers: the oracle's step of this law
+        a = step["variants"][name]["agreement"]
+        assert a["applies"] is True and a["ok"] is True and a["all_status_ok"] is True, (name, a)
+        assert "robust sampled, saturated" in a["reference"], a["reference"]
+        if step["variants"][name]["precision"] == "double":
+            assert a["max_componentwise_error"] <= 1e-12, (name, a)
+    for peer in ("casadi", "sympy"):   # b, eps_w, u_max bound to the file's values
+        assert set(step[peer]["constants_bound"]) == {"input_gain_max", "eps_w", "u_max"}, step[peer]
+        assert step[peer]["constants_bound"]["u_max"] == pytest.approx(step["law"]["constants"]["u_max"])
+    # the records reach the anti-windup branch, and the paper's law would not pass: the check can fail
+    assert step["law"]["saturated_records"] >= 1
+    base = step["variants"]["baseline_double"]["agreement"]
+    assert base["applies"] is False and base["ok"] is False and base["max_componentwise_error"] > 1e-6
+    assert "paper/euler, robust paper, unsaturated" in base["note"] and "robust sampled, saturated" in base["note"]
+    assert ("the hand-written baselines implement paper/euler, robust paper, unsaturated; the params file's law "
+            "is paper/euler, robust sampled, saturated") in p.stdout
+    # the closed loop: the oracle's sampled loop of the same law is the SIL's loop
+    loop = result["closed_loop"]
+    assert loop["runs"]["oracle_sampled"]["steps"] == loop["steps"] == round(loop["horizon"] / loop["ts"])
+    same = loop["accuracy"]["sil_vs_oracle_sampled (same sampled loop, independent oracle)"]
+    assert same["x1"] <= 1e-9 and same["x2"] <= 1e-9 and same["v"] <= 1e-9, same
+    assert "robust sampled, saturated" in loop["accuracy"]["note"]
