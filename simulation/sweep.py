@@ -50,6 +50,13 @@ def rate_sweep(params: Params, horizon: float, substeps: int = 4, cache: Path | 
     """Rows for every (rate, robust) pair, and the two runs at the file's rate (for the figure)."""
     rows, at_file_rate = [], {}
     for factor in RATE_FACTORS:
+        if params.simulation.ts / factor > horizon:      # not one sample at this rate within the horizon
+            rows += [{"rate_factor": factor, "ts": params.simulation.ts / factor, "robust": robust,
+                      "rate": rate_label(params.simulation.ts / factor), "samples": 0, "skipped":
+                      "the horizon is shorter than one sample", "stopped": None,
+                      "chattering": {"alternations": 0}, "predicted": {"samples": 0}, "rms_e1": None, "max_v": None}
+                     for robust in ROBUST]
+            continue
         for robust in ROBUST:
             p = with_variant(params, robust, params.simulation.ts / factor)
             run = run_sil(p, "double", "linear", horizon=horizon, substeps=substeps, cache=cache)
@@ -70,6 +77,12 @@ def _window(w: dict) -> str:
     return f"{n}" + (f" in [{lo:.3f}, {hi:.3f}] s" if n and lo is not None and hi is not None else "")
 
 
+def _completed(r: dict) -> str:
+    if r.get("skipped"):
+        return "not run: " + r["skipped"]
+    return "yes" if r["stopped"] is None else f"stopped at {r['stopped']['t']:.4g} s"
+
+
 def sweep_markdown(rows: list[dict]) -> list[str]:
     """The table of summary.md: one line per rate and variant."""
     lines = ["Sampled loop across rates (linear plant, the file's regressor; chattering: v alternates in sign on "
@@ -80,7 +93,7 @@ def sweep_markdown(rows: list[dict]) -> list[str]:
     for r in rows:
         lines.append(f"| {r['rate']} | {r['robust']} | {_window(r['chattering'])} | {_window(r['predicted'])} | "
                      f"{_f(r['rms_e1'])} | {_f(r['max_v'])} | "
-                     f"{'yes' if r['stopped'] is None else 'stopped at ' + format(r['stopped']['t'], '.4g') + ' s'} |")
+                     f"{_completed(r)} |")
     return lines
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import re
 import math
 
 import numpy as np
@@ -301,7 +302,7 @@ def test_sampled_bound_widens_by_kappa_eps_w(tmp_path):
     with open(no_w) as fh:
         text = fh.read()
     with open(no_w, "w") as fh:
-        fh.write(text.replace("eps_w = 50.0", "eps_w = 0.0"))
+        fh.write(re.sub(r"(?m)^eps_w = [0-9.]+", "eps_w = 0.0", text))
     assert load_params(no_w).controller.eps_w == 0
     runs = _robust_runs(no_w, 4)
     assert np.array_equal(runs["sampled"]["bound_s"], runs["paper"]["bound_s"])

@@ -83,7 +83,7 @@ def test_paper_numbers(paper):
     assert ts_max_of(sl.b, 10.0, 0.1, sl.g_crit) == pytest.approx(0.001, rel=1e-12)
     assert sl.g_cap < sl.g_crit_sampled   # the cap is reached before the sampled variant's limit
     for reg, b in sl.bounds.items():
-        assert b["mu2_sampled"] - b["mu2"] == pytest.approx(float(sp.LambertW(sp.exp(-1))) * 50.0, rel=1e-12), reg
+        assert b["mu2_sampled"] - b["mu2"] == pytest.approx(float(sp.LambertW(sp.exp(-1))) * ctx.params.controller.eps_w, rel=1e-12), reg
         assert b["s_bound_sampled"] > b["s_bound"]
 
 

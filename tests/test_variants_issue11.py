@@ -287,7 +287,7 @@ def test_constant_values_follow_the_params(tmp_path):
     path.write_text(text)
     params = load_params(path)
     b, eps_w, u_max = constant_values(params)
-    assert u_max == 0.25 and eps_w == 50.0
+    assert u_max == 0.25 and eps_w == params.controller.eps_w
     assert b == 1.5 * scenario_values(params).omega2
     assert constant_values(params, "paper", False) == []
 
