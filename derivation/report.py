@@ -222,8 +222,9 @@ def _umask() -> int:
     return mask
 
 
-def write_atomic(files: dict[Path, str]) -> None:
-    """Write each file through a temporary sibling and os.replace, after all contents are rendered."""
+def write_atomic(files: dict[Path, str | bytes]) -> None:
+    """Write each file (text, or bytes such as a PNG) through a temporary sibling and os.replace,
+    after all contents are rendered."""
     staged = []
     try:
         for path, text in files.items():
@@ -231,7 +232,8 @@ def write_atomic(files: dict[Path, str]) -> None:
             fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
             staged.append((tmp, path))
             os.fchmod(fd, 0o666 & ~_umask())   # mkstemp's 0600 would make outputs private
-            with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+            binary = isinstance(text, bytes)
+            with (os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8", newline="\n")) as fh:
                 fh.write(text)
                 fh.flush()
                 os.fsync(fh.fileno())

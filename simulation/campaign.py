@@ -26,7 +26,6 @@ import math
 import os
 import re
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -446,23 +445,8 @@ def plots(results: dict, traj: dict, name: str) -> dict[str, bytes]:
 
 
 def write_all(out: Path, texts: dict[str, str], figures: dict[str, bytes]) -> None:
-    """Every output in one step, after everything is computed: the figures staged as temporary
-    siblings, the texts through write_atomic, then the figures renamed into place."""
-    out.mkdir(parents=True, exist_ok=True)
-    staged = []
-    try:
-        for name, data in figures.items():
-            fd, tmp = tempfile.mkstemp(dir=out, prefix=f".{name}.")
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(data)
-            staged.append((tmp, out / name))
-        write_atomic({out / name: text for name, text in texts.items()})
-        for tmp, path in staged:
-            os.replace(tmp, path)
-    finally:
-        for tmp, _ in staged:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+    """Every output in one step, after everything is computed (write_atomic: all staged, then renamed)."""
+    write_atomic({out / name: data for name, data in {**figures, **texts}.items()})
 
 
 class _Parser(argparse.ArgumentParser):
