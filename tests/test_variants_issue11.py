@@ -300,3 +300,21 @@ def test_generation_refuses_bad_constants():
     with pytest.raises(CertificationError, match="u_max"):
         check_constants({"u_max": 1e-50})              # rounds to 0 in float
     check_constants({"input_gain_max": 3.0, "eps_w": 0.0, "u_max": 0.5})
+
+
+def test_header_names_its_variant_and_origin():
+    """Macros firmware can log at boot: the variant, the generator version and the params file's SHA-256."""
+    from codegen.emit import GENERATOR_VERSION, render_tree
+    for robust, saturate in (("paper", False), ("sampled", True)):
+        import tempfile
+        from pathlib import Path
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "v.toml"
+            path.write_text(_params_text(robust, saturate, "paper", "euler"))
+            params = load_params(path)
+            for folder in ("c", "c_f32"):
+                h = render_tree(params)[f"{folder}/pam_ftc.h"]
+                assert f'#define PAM_FTC_ROBUST "{robust}"' in h
+                assert f"#define PAM_FTC_SATURATE {int(saturate)}" in h
+                assert f'#define PAM_FTC_GENERATOR_VERSION "{GENERATOR_VERSION}"' in h
+                assert f'#define PAM_FTC_PARAMS_SHA256 "{params.sha256}"' in h

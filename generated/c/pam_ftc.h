@@ -68,6 +68,11 @@ typedef double pam_ftc_real;
 #define PAM_FTC_REGRESSOR "paper"
 #define PAM_FTC_DISCRETIZATION "euler"
 #define PAM_FTC_PRECISION "double"
+#define PAM_FTC_ROBUST "paper"
+#define PAM_FTC_SATURATE 0
+/* For a boot log: which generator made this file, from which params file (SHA-256 of its bytes). */
+#define PAM_FTC_GENERATOR_VERSION "0.1.0"
+#define PAM_FTC_PARAMS_SHA256 "77c4aa8b4960ed17bb3df582438a5d71ad053291cbed32025fa7cb37c072ad0f"
 
 /** Gains of eqs (9), (18)-(22) and the sample period; each must be finite and > 0. */
 typedef struct {
