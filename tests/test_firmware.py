@@ -102,10 +102,19 @@ def test_cmake_toolchain_builds_the_example(tmp_path):
     from derivation.params import load_params
     from firmware.tools import example_defines
     env = dict(os.environ, CFLAGS=" ".join(example_defines(load_params())))
-    cfg = subprocess.run(["cmake", "-S", str(SRC), "-B", str(tmp_path),
+    cfg = subprocess.run(["cmake", "-S", str(SRC), "-B", str(tmp_path), "-DCMAKE_EXPORT_COMPILE_COMMANDS=ON",
                           f"-DCMAKE_TOOLCHAIN_FILE={SRC / 'toolchain-arm-none-eabi.cmake'}"],
                          capture_output=True, text=True, timeout=120, env=env)
     assert cfg.returncode == 0, cfg.stdout + cfg.stderr
+    # the toolchain gives the README's flags: -O2 (no CMake Release -O3), -fno-math-errno, and no
+    # specs imposed on the user's executables (the AN386 images add theirs)
+    commands = json.loads((tmp_path / "compile_commands.json").read_text())
+    ctl = [c["command"] for c in commands if c["file"].endswith("pam_ftc.c")]
+    assert ctl and all("-O2" in c and "-O3" not in c and "-fno-math-errno" in c and "-ffp-contract=off" in c
+                       for c in ctl), ctl
+    cache = (tmp_path / "CMakeCache.txt").read_text()
+    linker = [line for line in cache.splitlines() if line.startswith("CMAKE_EXE_LINKER_FLAGS:")]
+    assert linker and "specs" not in linker[0], linker
     bld = subprocess.run(["cmake", "--build", str(tmp_path), "--target", "example"],
                          capture_output=True, text=True, timeout=300)
     assert bld.returncode == 0, bld.stdout + bld.stderr

@@ -38,7 +38,9 @@ foreach(image example pil)
   set_target_properties(${image} PROPERTIES SUFFIX ".elf" C_STANDARD 99 C_EXTENSIONS OFF)
   target_compile_options(${image} PRIVATE -Wall -Wextra -fno-math-errno)
   target_link_libraries(${image} PRIVATE pam_ftc m)
-  target_link_options(${image} PRIVATE -T${CMAKE_CURRENT_SOURCE_DIR}/an386.ld
+  # the AN386 images link against newlib nano + semihosting (rdimon), with their own startup.c
+  target_link_options(${image} PRIVATE --specs=nano.specs --specs=rdimon.specs -nostartfiles
+                      -T${CMAKE_CURRENT_SOURCE_DIR}/an386.ld
                       -Wl,-Map=$<TARGET_FILE_DIR:${image}>/${image}.map -Wl,--gc-sections)
   set_target_properties(${image} PROPERTIES LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/an386.ld)
 endforeach()

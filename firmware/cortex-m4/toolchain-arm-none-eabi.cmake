@@ -24,16 +24,20 @@ set(CMAKE_SIZE         ${ARM_NONE_EABI_PREFIX}size CACHE FILEPATH "size")
 set(CMAKE_TRY_COMPILE_TARGET_TYPE STATIC_LIBRARY)
 
 set(CORTEX_M4F_FLAGS "-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard")
-set(CMAKE_C_FLAGS_INIT   "${CORTEX_M4F_FLAGS} -ffp-contract=off")
-set(CMAKE_CXX_FLAGS_INIT "${CORTEX_M4F_FLAGS} -ffp-contract=off")
+# -fno-math-errno: sqrtf becomes one vsqrt.f32 with no errno path (the README's build of the controller).
+set(CMAKE_C_FLAGS_INIT   "${CORTEX_M4F_FLAGS} -ffp-contract=off -fno-math-errno")
+set(CMAKE_CXX_FLAGS_INIT "${CORTEX_M4F_FLAGS} -ffp-contract=off -fno-math-errno")
 set(CMAKE_ASM_FLAGS_INIT "${CORTEX_M4F_FLAGS}")
-set(CMAKE_C_FLAGS_RELEASE_INIT "-O2")
-set(CMAKE_CXX_FLAGS_RELEASE_INIT "-O2")
+# The Release flags are set as cache entries: a *_FLAGS_RELEASE_INIT would only be put in front of
+# CMake's own "-O3 -DNDEBUG", and the last -O wins.
+set(CMAKE_C_FLAGS_RELEASE "-O2" CACHE STRING "C flags of the Release build (the README's -O2)")
+set(CMAKE_CXX_FLAGS_RELEASE "-O2" CACHE STRING "C++ flags of the Release build (the README's -O2)")
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "build type" FORCE)
 endif()
-# The AN386 images (startup.c, an386.ld) link against newlib nano + semihosting (rdimon).
-set(CMAKE_EXE_LINKER_FLAGS_INIT "--specs=nano.specs --specs=rdimon.specs -nostartfiles")
+# No specs are imposed on the user's executables: the AN386 images of firmware/cortex-m4/CMakeLists.txt
+# add newlib nano + semihosting (rdimon) themselves. try_compile builds static libraries only, so the
+# toolchain needs no startup files of its own.
 
 # Find libraries and headers in the cross environment only, programs on the host.
 set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
