@@ -23,30 +23,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-static float from_bits(unsigned long b)
-{
-    unsigned int u = (unsigned int)b;
-    float f;
-    memcpy(&f, &u, sizeof f);
-    return f;
-}
-
-static unsigned long to_bits(float f)
-{
-    unsigned int u;
-    memcpy(&u, &f, sizeof u);
-    return (unsigned long)u;
-}
-
-static double ulp_of(double t)
-{
-    int e;
-    (void)frexp(t, &e);              /* t = m 2^e, m in [0.5, 1) */
-    if (e < -125) {
-        e = -125;                    /* subnormal range: fixed spacing 2^-149 */
-    }
-    return ldexp(1.0, e - 24);
-}
+#include "float_ulp.h"
 
 int main(int argc, char **argv)
 {
