@@ -321,10 +321,10 @@ def _constant_derivation(params: Params, constants: dict[str, float]) -> dict[st
     """The numbers the header shows beside the macros, so each macro's value can be re-derived."""
     out = {}
     if "input_gain_max" in constants:
-        f = params.fault
-        rho_bar = max(1.0, f.rho_inf, f.rho_inf + f.rho_amp)
+        from derivation.sampled import input_gain_bound
         from derivation.scenario import scenario_values
-        out.update(rho_bar=repr(float(rho_bar)), omega2=repr(float(scenario_values(params).omega2)))
+        omega2 = scenario_values(params).omega2
+        out.update(rho_bar=repr(float(input_gain_bound(params, omega2)[0])), omega2=repr(float(omega2)))
     if "u_max" in constants:
         a, ph = params.actuator, params.physical
         out.update(u0=repr(float(ph.u0)), u_l_min=repr(float(a.u_l_min)), u_l_max=repr(float(a.u_l_max)),

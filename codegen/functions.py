@@ -61,11 +61,11 @@ def constant_values(params: Params, robust: str | None = None, saturate: bool | 
     c, a = params.controller, params.actuator
     robust = c.robust if robust is None else robust
     saturate = a.saturate if saturate is None else saturate
-    f, ph = params.fault, params.physical
-    values = {"eps_w": float(c.eps_w),
-              "u_max": min(ph.u0 - a.u_l_min, a.u_l_max - ph.u0) / ph.c_u}
+    from derivation.actuator import u_max_value
+    from derivation.sampled import input_gain_bound
+    values = {"eps_w": float(c.eps_w), "u_max": u_max_value(params)}
     if robust == "sampled":
-        values["input_gain_max"] = max(1.0, f.rho_inf, f.rho_inf + f.rho_amp) * scenario_values(params).omega2
+        values["input_gain_max"] = input_gain_bound(params, scenario_values(params).omega2)[1]
     return [values[m.name] for m in step_constants(robust, saturate)]
 
 

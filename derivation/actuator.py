@@ -31,9 +31,11 @@ def admissible_u_max() -> sp.Expr:
 
 
 def u_max_value(params: Params) -> float:
-    """u_max of the file's valves and bias, V."""
+    """u_max = min(u0 - u_l_min, u_l_max - u0)/c_u of the file's valves and bias, V: the formula that
+    admissible_u_max derives (checks_actuator verifies it), in the float arithmetic the generated
+    PAM_FTC_V_MAX, the oracle-free campaign limit and the CasADi step all share."""
     ph, act = params.physical, params.actuator
-    return float(admissible_u_max().subs({S.u0: ph.u0, S.c_u: ph.c_u, u_l_min: act.u_l_min, u_l_max: act.u_l_max}))
+    return min(ph.u0 - act.u_l_min, act.u_l_max - ph.u0) / ph.c_u
 
 
 def feedforward_along_reference(params: Params, omega1: float, omega2: float, n: int = 20_001) -> np.ndarray:

@@ -22,14 +22,14 @@ import numpy as np
 import sympy as sp
 
 from . import symbols as S
-from .control_law import TS, eq8_error_dynamics, eq9_s_dot, eq18_v, eq20_v_r
+from .control_law import TS, eps_sampled, eq8_error_dynamics, eq9_s_dot, eq18_v, eq20_v_r
 from .lyapunov import eq30_bound, lemma1_f, lemma1_kappa
 from .params import Params
 from .scenario import ScenarioValues, theorem1_mu
 
 G_W = sp.Symbol("g", nonnegative=True)                 # |G_hat^T w|, frozen over one sample
-B_GAIN = sp.Symbol("b", positive=True)                 # b = rho_bar*omega2, bound of the input gain
-EPS_W = sp.Symbol(r"\varepsilon_w", nonnegative=True)  # cap of the widening (params controller.eps_w)
+B_GAIN = S.input_gain_max   # b = rho_bar*omega2, bound of the input gain
+EPS_W = S.eps_w             # cap of the widening (params controller.eps_w)
 K_SLOPE = sp.Symbol("K", positive=True)                # slope of -v in s
 K_SAMPLE = sp.Symbol("k", positive=True)               # per-sample loop gain ts*rho*omega2*K
 G_FACTORS = (1, 10)                                    # g = g_crit * these, in the report's table
@@ -203,8 +203,8 @@ def g_crit() -> sp.Expr:
 
 
 def eps_s() -> sp.Expr:
-    """robust = "sampled": the width eps_s = eps_v + min(2 ts b g^2, eps_w) of (20)."""
-    return S.eps_v + sp.Min(2 * TS * B_GAIN * G_W**2, EPS_W)
+    """robust = "sampled": the width eps_s = eps_v + min(2 ts b g^2, eps_w) of (20), as the step uses it."""
+    return eps_sampled(G_W, TS)
 
 
 def eps_s_uncapped() -> sp.Expr:

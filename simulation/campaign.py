@@ -151,8 +151,8 @@ def robust_variant(params, regressor: str, robust: str | None = None):
 def v_limit(params) -> float:
     """The generated file's PAM_FTC_V_MAX, u_max = min(u0 - u_l_min, u_l_max - u0)/c_u (the same float
     arithmetic as the generator), or inf when [actuator] saturate is false (no sample counts)."""
-    ph, act = params.physical, params.actuator
-    return min(ph.u0 - act.u_l_min, act.u_l_max - ph.u0) / ph.c_u if act.saturate else math.inf
+    from derivation.actuator import u_max_value
+    return u_max_value(params) if params.actuator.saturate else math.inf
 
 
 def robust_width(params) -> float:
