@@ -42,6 +42,16 @@ def mutate_params(section: str, key: str, literal: str | None, text: str | None 
     return "\n".join(out) + "\n"
 
 
+def mutate_many(changes, text: str | None = None) -> str:
+    """The paper's params text (or ``text``) with every (section, key, literal) of ``changes`` applied
+    in order; a dict {(section, key): literal} works too."""
+    items = changes.items() if isinstance(changes, dict) else changes
+    for entry in items:
+        (section, key), literal = entry if isinstance(changes, dict) else ((entry[0], entry[1]), entry[2])
+        text = mutate_params(section, key, literal, text)
+    return text if text is not None else PAPER.read_text()
+
+
 def run_module(module: str, *args: str, env: dict | None = None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", module, *args], cwd=ROOT, capture_output=True,
                           text=True, env=env, timeout=300)

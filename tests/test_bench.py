@@ -150,14 +150,11 @@ def test_m4_section_reads_any_instruction_keys(tmp_path):
 # ---------------------------------------------------------------- another params file ----------
 
 def _scenario_text() -> str:
-    from conftest import mutate_params
-    text = None
-    for section, key, literal in (("simulation", "ts", "0.002"), ("simulation", "horizon", "2.0"),
-                                  ("reference", "amplitude", "0.4"), ("reference", "omega_over_pi", "0.3"),
-                                  ("initial", "x1", "0.3"), ("scenario", "paper_section5", "false"),
-                                  ("scenario", "name", '"bench test joint"')):
-        text = mutate_params(section, key, literal, text)
-    return text
+    from conftest import mutate_many
+    return mutate_many((("simulation", "ts", "0.002"), ("simulation", "horizon", "2.0"),
+                        ("reference", "amplitude", "0.4"), ("reference", "omega_over_pi", "0.3"),
+                        ("initial", "x1", "0.3"), ("scenario", "paper_section5", "false"),
+                        ("scenario", "name", '"bench test joint"')))
 
 
 @pytest.fixture(scope="module")
@@ -220,11 +217,9 @@ GENERATED = {"gen_double", "gen_double_core", "gen_single", "gen_single_core", "
 def variant_run(tmp_path_factory):
     """python -m bench --quick on a copy of the paper's file with robust = "sampled", saturate = true."""
     import os
-    from conftest import ROOT, mutate_params
-    text = None
-    for section, key, literal in (("controller", "robust", '"sampled"'), ("actuator", "saturate", "true"),
-                                  ("scenario", "paper_section5", "false")):
-        text = mutate_params(section, key, literal, text)
+    from conftest import ROOT, mutate_many
+    text = mutate_many((("controller", "robust", '"sampled"'), ("actuator", "saturate", "true"),
+                        ("scenario", "paper_section5", "false")))
     stem = f"bench_variant_{os.getpid()}"
     tmp = tmp_path_factory.mktemp("bench_variant")
     path, out = tmp / f"{stem}.toml", tmp / "bench.json"

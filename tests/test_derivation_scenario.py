@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from conftest import mutate_params, run_module
+from conftest import mutate_many, run_module
 
 # A joint that is not the paper's: SI units, another reference, fault, disturbance and start.
 OTHER = {
@@ -26,10 +26,7 @@ PAPER_ONLY = ("0.4 pi", "0.4\\pi", "10 Kg", "kg cm", "not printed", "Section 5",
 
 
 def _text(changes: dict) -> str:
-    text = None
-    for (section, key), literal in changes.items():
-        text = mutate_params(section, key, literal, text)
-    return text
+    return mutate_many(changes)
 
 
 def _checks(path):

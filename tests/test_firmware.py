@@ -16,7 +16,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT, mutate_params
+from conftest import ROOT, mutate_many, mutate_params
 
 if str(ROOT) not in sys.path:      # firmware/ is not (yet) in pyproject's package list
     sys.path.insert(0, str(ROOT))
@@ -255,10 +255,7 @@ SMALL_PIL = ("--cases", "200", "--seq-len", "2000", "--reps", "5")
 
 
 def scenario_text() -> str:
-    text = None
-    for (section, key), literal in SCENARIO.items():
-        text = mutate_params(section, key, literal, text)
-    return text
+    return mutate_many(SCENARIO)
 
 
 @pytest.fixture(scope="module")

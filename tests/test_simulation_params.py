@@ -13,7 +13,7 @@ import shutil
 import numpy as np
 import pytest
 
-from conftest import ROOT, mutate_params, run_module
+from conftest import ROOT, mutate_many, mutate_params, run_module
 from derivation.params import load_params
 from simulation.__main__ import json_safe
 from simulation.continuous import run_continuous
@@ -28,11 +28,8 @@ SECTION5_LABELS = [r"\b1 ?kHz\b", r"\b1000 Hz\b", r"Section 5", r"(?<![\d.])0\.3
 
 
 def _file(folder, name: str, changes: list[tuple[str, str, str]]):
-    text = None
-    for section, key, literal in [("scenario", "paper_section5", "false"), *changes]:
-        text = mutate_params(section, key, literal, text)
     path = folder / f"{name}.toml"
-    path.write_text(text)
+    path.write_text(mutate_many([("scenario", "paper_section5", "false"), *changes]))
     return path
 
 

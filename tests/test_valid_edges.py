@@ -9,17 +9,14 @@ import json
 
 import pytest
 
-from conftest import mutate_params
+from conftest import mutate_many
 from derivation.cli import guarded
 
 
 def _edge(tmp, changes):
-    text = None
-    for section, key, literal in [("scenario", "paper_section5", "false"), ("scenario", "name", '"edge case"'),
-                                  *changes]:
-        text = mutate_params(section, key, literal, text)
     f = tmp / "edge.toml"
-    f.write_text(text)
+    f.write_text(mutate_many([("scenario", "paper_section5", "false"), ("scenario", "name", '"edge case"'),
+                              *changes]))
     return f
 
 
