@@ -24,6 +24,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from codegen.layout import GAINS, INPUT, STATE  # noqa: E402
+from derivation.params import DEFAULT_PARAMS, load_params  # noqa: E402
 
 FORMAT = {"double": "d", "single": "f"}
 HUGE = {"double": 1e300, "single": 1e38}     # squares overflow in that precision
@@ -96,11 +97,10 @@ def seeds(params, precision: str, use_sil: bool) -> dict[str, bytes]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--params", type=Path, default=ROOT / "params" / "paper.toml")
+    ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: %(default)s)")
     ap.add_argument("--out", type=Path, default=ROOT / "fuzz" / "corpus", help="corpus root (default fuzz/corpus)")
     ap.add_argument("--no-sil", action="store_true", help="skip the SIL run (only the t = 0 operating point)")
     args = ap.parse_args(argv)
-    from derivation.params import load_params
     params = load_params(args.params)
     for precision in FORMAT:
         folder = args.out / precision

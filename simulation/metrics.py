@@ -19,7 +19,7 @@ SIGNALS = ("x1", "x2", "v", "p_hat", "g_hat")
 
 
 def rate_label(ts: float) -> str:
-    """The sample rate 1/ts as people write it: 500 Hz, 1 kHz, 2.5 kHz, 0.1 Hz, 333.3 Hz."""
+    """The sample rate 1/ts as people write it, with 4 significant digits and an SI prefix (Hz, kHz, MHz...)."""
     f = 1.0 / ts
     for scale, unit in ((1e12, "THz"), (1e9, "GHz"), (1e6, "MHz"), (1e3, "kHz")):
         if f >= scale:
