@@ -36,11 +36,10 @@ from tqdm import tqdm
 
 from derivation import cli
 from derivation import symbols as S
-from derivation.lyapunov import eq31_mu, lemma1_kappa
 from derivation.model import eq7_state_space
 from derivation.params import DEFAULT_PARAMS, PHI_PROFILES, RHO_PROFILES, SCENARIOS_MAX, ParamsError, load_params
 from derivation.report import write_atomic
-from derivation.scenario import eq14_lambdas_of, scenario_values, section5_disturbance, theorem1_p
+from derivation.scenario import eq14_lambdas_of, scenario_values, section5_disturbance, theorem1_s_bound
 
 from .metrics import JUMP
 from .sil import controller_library, variant
@@ -162,15 +161,6 @@ def robust_width(params) -> float:
     return eps_v + c.eps_w if c.robust == "sampled" else eps_v
 
 
-def s_bound(eta, omega1, gains, lam, beta, regressor: str, width: float):
-    """Theorem 1's bound (23) sqrt(2 eta mu2/mu1), mu1 and mu2 of (31) (derived form) with kappa * width
-    in place of kappa eps_v, for arrays of scenarios; width = eps_v is derivation.scenario.theorem1_s_bound."""
-    p, G = theorem1_p(eta, omega1, gains.lambda_s, regressor), (*lam, beta)
-    mu1, mu2 = eq31_mu(eta, gains.gamma0, gains.gamma1, gains.gamma2, gains.h1, gains.h2, width,
-                       sum(x * x for x in p), sum(x * x for x in G), float(lemma1_kappa()))
-    return np.sqrt(2 * eta * mu2 / mu1)
-
-
 def _slice(sc: dict, idx: slice) -> dict:
     return {k: v[idx] for k, v in sc.items()}
 
@@ -261,7 +251,9 @@ def run_batch(params_path: str, sc: dict, regressor: str, record: bool = False, 
             traj["v"].append(np.where(alive.astype(bool), acc[:, 6], np.nan))
     eta = c.rho_min * vals.omega2
     lam = eq14_lambdas_of(c.phi_max, c.rho_min, a_sin, a_sgn, eta, amp, w, regressor)
-    bound = s_bound(eta, vals.omega1, g, lam, (1.0 - c.rho_min) / c.rho_min, regressor, robust_width(params))
+    # (23) with kappa * width in mu2 (31): the sampled term's width never exceeds robust_width
+    widened = dataclasses.replace(g, eps_v=robust_width(params))
+    bound = theorem1_s_bound(eta, vals.omega1, widened, lam, (1.0 - c.rho_min) / c.rho_min, regressor)
     ok = alive.astype(bool)
     res = {"id": sc["id"], "rho_profile": np.array(RHO_PROFILES)[sc["rho_kind"]],
            "phi_profile": np.array(PHI_PROFILES)[sc["phi_kind"]], "dist_scale": sc["dist_scale"],
