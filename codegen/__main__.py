@@ -6,11 +6,11 @@ import sys
 import time
 from pathlib import Path
 
-from derivation.cli import GENERATED, check_out, default_out, guarded, load_checked
+from derivation.cli import BUILD, GENERATED, UsageError, check_out, default_out, guarded, load_checked, stem
 from derivation.params import DEFAULT_PARAMS
 from derivation.report import diff_against_disk
 
-from .emit import render_tree, write_tree
+from .emit import PREFIX_RULE, check_prefix, render_tree, write_tree
 
 DEFAULT_OUT = GENERATED
 TOOL = "python -m codegen"
@@ -45,14 +45,29 @@ def _main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=None,
                     help="output tree, c/ and c_f32/ are written in it (default: generated/ for "
                          "params/paper.toml, build/<params stem>/ for any other file)")
+    ap.add_argument("--prefix", metavar="NAME", default=None,
+                    help="rename every function, type, macro, the header guard, the files and the CMake target: "
+                         "NAME_step, NAME.h, target NAME for the double build, NAME_f32_step, NAME_f32.h for the "
+                         "single one, so that several controllers and both precisions link into one image "
+                         f"(default: pam_ftc for both, interchangeable). NAME: {PREFIX_RULE}. Written to "
+                         "build/<params stem>/NAME/ unless --out says otherwise; never into generated/")
     ap.add_argument("--check", action="store_true",
                     help="write nothing; compare what would be written with --out and print the diff")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
+    if args.prefix is not None:
+        try:
+            check_prefix(args.prefix)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
     params = load_checked(args.params)
-    args.out = check_out(args.out if args.out is not None else default_out(params, DEFAULT_OUT))
+    if args.out is None:
+        args.out = default_out(params, DEFAULT_OUT) if args.prefix is None else BUILD / stem(params) / args.prefix
+    args.out = check_out(args.out)
+    if args.prefix is not None and args.out.resolve() == GENERATED.resolve():
+        raise UsageError("--prefix: generated/ holds the unprefixed reference build; choose another --out")
     try:
-        files = render_tree(params)
+        files = render_tree(params, args.prefix)
     except Exception as exc:  # a generator bug or an untranslatable expression: say what, write nothing
         print(f"{TOOL}: error: generation failed ({type(exc).__name__}: {str(exc)[:200]}); {args.out} left as it "
               "was", file=sys.stderr)

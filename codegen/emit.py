@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
+import re
 import shutil
 import tempfile
 from dataclasses import dataclass
@@ -23,179 +24,16 @@ import numpy as np
 from derivation.params import Params
 
 from . import portable_math as pm
-from .certify import Certificate, CertificationError, check_constants, describe, step_certificate
+from .certify import CertificationError, check_constants, describe, step_certificate
+from .cprint import PRECISIONS, Precision, print_instruction, print_statements  # noqa: F401 (re-exported)
 from .layout import CONSTANTS, GAINS, INPUT, MACROS, OUTPUT, STATE, STEP_INPUTS, STEP_OUTPUTS, Member
+from .step_c import step_c
 
 GENERATOR_VERSION = "0.1.0"
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 BUILDS = {"c": "double", "c_f32": "single"}
 _OPS = {getattr(ca, k): k[3:] for k in dir(ca) if k.startswith("OP_")}
-
-
-@dataclass(frozen=True)
-class Precision:
-    name: str        # "double" | "single"
-    ctype: str       # "double" | "float"
-    fsuffix: str     # libm suffix: "" | "f"
-    tanh: str        # the tanh the core calls: libm's, or the portable pam_ftc_tanhf
-    expm1: str       # the expm1 likewise: libm's, or the portable pam_ftc_expm1f (argument <= 0 only)
-
-    def literal(self, x: float) -> str:
-        """A C literal of this precision: shortest text that rounds back to the same value."""
-        if not np.isfinite(x):
-            raise ValueError(f"non-finite constant {x} in the numeric core")
-        text = repr(float(x)) if self.ctype == "double" else format(float(np.float32(x)), ".9g")
-        if not any(c in text for c in ".en"):
-            text += ".0"
-        return text + ("f" if self.ctype == "float" else "")
-
-
-PRECISIONS = {"double": Precision("double", "double", "", "tanh", "expm1"),
-              "single": Precision("single", "float", "f", "pam_ftc_tanhf", "pam_ftc_expm1f")}
-
-_UNARY = {"NEG": "-{0}", "SQ": "{0}*{0}", "TWICE": "{0} + {0}", "INV": "{one}/{0}",
-          "SQRT": "sqrt{f}({0})", "FABS": "fabs{f}({0})", "TANH": "{tanh}({0})", "EXP": "exp{f}({0})",
-          "EXPM1": "{expm1}({0})", "LOG": "log{f}({0})", "SIN": "sin{f}({0})", "COS": "cos{f}({0})",
-          "TAN": "tan{f}({0})", "ATAN": "atan{f}({0})", "SINH": "sinh{f}({0})", "COSH": "cosh{f}({0})",
-          "NOT": "!{0} ? {one} : {zero}",
-          "SIGN": "({0} > {zero}) ? {one} : (({0} < {zero}) ? -{one} : {zero})"}
-_BINARY = {"ADD": "{0} + {1}", "SUB": "{0} - {1}", "MUL": "{0}*{1}", "DIV": "{0}/{1}",
-           "POW": "pow{f}({0}, {1})", "CONSTPOW": "pow{f}({0}, {1})", "FMIN": "fmin{f}({0}, {1})",
-           "FMAX": "fmax{f}({0}, {1})", "LT": "({0} < {1}) ? {one} : {zero}",
-           "LE": "({0} <= {1}) ? {one} : {zero}", "EQ": "({0} == {1}) ? {one} : {zero}",
-           "NE": "({0} != {1}) ? {one} : {zero}", "AND": "({0} && {1}) ? {one} : {zero}",
-           "OR": "({0} || {1}) ? {one} : {zero}", "IF_ELSE_ZERO": "{0} ? {1} : {zero}"}
-
-
-def _lvalues(members, prefixes) -> list[list[str]]:
-    """C expression of each (argument, nonzero) of the step, from the layout."""
-    out = []
-    for m in members:
-        base = f"{prefixes[m.name]}{m.name}"
-        out.append([base] if m.size == 1 else [f"{base}[{i}]" for i in range(m.size)])
-    return out
-
-
-_INPUT_PREFIX = {**{m.name: "in->" for m in INPUT}, **{m.name: "st->" for m in STATE},
-                 **{m.name: "g->" for m in GAINS}}
-
-
-def core_statements(cert: Certificate, prec: Precision) -> list[str]:
-    """The whole numeric core as C (no checks): the instructions before tanh, then tanh and the tail.
-
-    Inputs read the API structs (in->, st->, g->) and the variant's macros; outputs write res[k] in
-    layout.STEP_OUTPUTS order (then v_raw with saturation), v after tanh, so that nothing computed
-    before the call has to survive it in a register. With saturation, the anti-windup switch goes
-    to the local ``sigma`` and the estimates follow it.
-    """
-    parts = fast_path_statements(cert, prec)
-    return parts["pre"] + parts["core_post"] + parts["core_sigma"]
-
-
-def print_statements(f: ca.Function, prec: Precision, inputs: list[list[str]], output) -> tuple[list[str], list[str]]:
-    """Print any SX Function's instruction list as C statements in the given precision.
-
-    ``inputs[i][nz]`` is the C expression of input i's nonzero nz; ``output(o, nz)`` the lvalue of an output.
-    """
-    lines, used = [], set()
-    for k in range(f.n_instructions()):
-        line, slot = print_instruction(f, k, prec, lambda i: f"w{i}", inputs, output)
-        if slot is not None:
-            used.add(slot)
-        lines.append(line)
-    return [f"w{i}" for i in sorted(used)], lines
-
-
-def print_instruction(f: ca.Function, k: int, prec: Precision, name, inputs, output,
-                      declare: str = "") -> tuple[str, int | None]:
-    """Instruction k of ``f`` as one C statement; returns it and the work slot it writes (None for OUTPUT).
-
-    ``name(slot)`` is the C name of a work slot; ``declare``, if given (e.g. "const double "), makes
-    the statement a declaration (for instruction lists without reused slots).
-    """
-    one, zero = prec.literal(1.0), prec.literal(0.0)
-    op = _OPS[f.instruction_id(k)]
-    a, r = f.instruction_input(k), f.instruction_output(k)
-    if op == "OUTPUT":
-        return f"{output(r[0], r[1])} = {name(a[0])};", None
-    lhs = f"{declare}{name(r[0])} = "
-    if op == "INPUT":
-        return lhs + f"{inputs[a[0]][a[1]]};", r[0]
-    if op == "CONST":
-        return lhs + f"{prec.literal(f.instruction_constant(k))};", r[0]
-    if op in _UNARY or op in _BINARY:
-        table = _UNARY if op in _UNARY else _BINARY
-        args = [name(i) for i in a[: 1 if op in _UNARY else 2]]
-        return lhs + table[op].format(*args, f=prec.fsuffix, one=one, zero=zero, tanh=prec.tanh,
-                                     expm1=prec.expm1) + ";", r[0]
-    raise NotImplementedError(f"CasADi operation OP_{op} has no C printer in codegen/emit.py")
-
-
-def res_offsets(cert: Certificate) -> dict[int, int]:
-    """res[] index of the first nonzero of each checked output of the split step (output order)."""
-    out, k = {}, 0
-    for o in cert.checked:
-        out[o] = k
-        k += cert.function.numel_out(o)
-    return out
-
-
-def _split_inputs(cert: Certificate) -> list[list[str | None]]:
-    """C expression of each input of the split step: the API structs, the macros, None for held values."""
-    f = cert.function
-    extra = [[MACROS[f.name_in(i)]] if f.name_in(i) in MACROS else [None] for i in range(len(STEP_INPUTS), f.n_in())]
-    return _lvalues(STEP_INPUTS, _INPUT_PREFIX) + extra
-
-
-def fast_path_statements(cert: Certificate, prec: Precision) -> dict[str, list[str]]:
-    """The certified fast path (codegen/certify.py) as C, in parts:
-
-    pre:  every instruction that depends on neither tanh nor sigma, as const declarations; results
-          into res[], tanh's argument into tanh_arg;
-    hi, lo: the instructions after tanh that the tested results need, at tanh = +1 and -1, ending
-          in v_hi, v_lo (with saturation v_raw_hi, v_raw_lo: the limited v needs no test);
-    on, off: with saturation, the estimates' instructions at sigma = 1 and 0, into
-          p_hat_next_on[] ... g_hat_next_off[];
-    post: tanh(tanh_arg) and the instructions after it, ending in out->v (and sigma);
-    core_post, core_sigma: the same for the unchecked core, into res[] (and sigma).
-    """
-    f = cert.function
-    off = res_offsets(cert)
-    inputs = _split_inputs(cert)
-    decl = "const pam_ftc_real "
-    held = {cert.tanh_arg_output: "tanh_arg"}
-    if cert.sigma_input is not None:
-        held[cert.sigma_arg_output] = "sigma"
-    to_res = lambda o, nz: held.get(o) or f"res[{off[o] + nz}]"  # noqa: E731
-    pre = [print_instruction(f, k, prec, lambda i: f"w{i}", inputs, to_res, decl)[0] for k in cert.pre]
-
-    def tail(ks, suffix: str, held_input: int, value: str, output) -> list[str]:
-        slots = {f.instruction_output(k)[0] for k in ks if _OPS[f.instruction_id(k)] != "OUTPUT"}
-        name = lambda i: f"w{i}{suffix}" if i in slots else f"w{i}"  # noqa: E731
-        ins = [[value] if i == held_input else x for i, x in enumerate(inputs)]
-        lines = []
-        for k in ks:
-            if _OPS[f.instruction_id(k)] == "OUTPUT" and output(*f.instruction_output(k)[:2]) is None:
-                continue
-            lines.append(print_instruction(f, k, prec, name, ins, output, decl)[0])
-        return lines
-
-    tested = lambda fmt: lambda o, nz: fmt.format(f.name_out(o), nz) if o in cert.tested else None  # noqa: E731
-    tanh = f"{prec.tanh}(tanh_arg)"
-    bounds = [k for k in cert.post if k not in cert.selector]
-    t_in, s_in = cert.tanh_input, cert.sigma_input
-    parts = {"pre": pre,
-             "hi": tail(bounds, "_hi", t_in, prec.literal(1.0), tested("{0}_hi")),
-             "lo": tail(bounds, "_lo", t_in, prec.literal(-1.0), tested("{0}_lo")),
-             "post": tail(cert.post, "", t_in, tanh,
-                          lambda o, nz: "out->v" if o == cert.v_output else held.get(o)),
-             "core_post": tail(cert.post, "", t_in, tanh, to_res),
-             "on": [], "off": [], "core_sigma": []}
-    if s_in is not None:
-        parts.update(on=tail(cert.post_sigma, "_on", s_in, prec.literal(1.0), tested("{0}_on[{1}]")),
-                     off=tail(cert.post_sigma, "_off", s_in, prec.literal(0.0), tested("{0}_off[{1}]")),
-                     core_sigma=tail(cert.post_sigma, "", s_in, "sigma", to_res))
-    return parts
+READY = 0x50414D46   # "PAMF": pam_ftc_state.ready once pam_ftc_set_gains accepted gains
 
 
 def function_source(f: ca.Function, name: str, precision: str = "double") -> str:
@@ -242,12 +80,11 @@ def _env() -> jinja2.Environment:
 
 def output_names(params: Params) -> dict[str, str]:
     """Where this file's outputs live and how to remake them, as the banners say (repo-relative)."""
-    from derivation.cli import ROOT, is_reference, stem
+    from derivation.cli import is_reference, stem
     if is_reference(params):
         return {"regenerate": "make regenerate", "report": "generated/derivation/report.md",
                 "c_double": "generated/c", "c_single": "generated/c_f32"}
-    path = Path(params.path).resolve()
-    shown = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else path.name
+    shown = _shown(params)
     base = f"build/{stem(params)}"
     return {"regenerate": f"make regenerate PARAMS={shown}", "report": f"{base}/derivation/report.md",
             "c_double": f"{base}/c", "c_single": f"{base}/c_f32"}
@@ -260,33 +97,21 @@ def context(params: Params, precision: str) -> dict:
     robust, saturate = c.robust, params.actuator.saturate
     cert = step_certificate(c.regressor, c.discretization, robust, saturate)
     constants = variant_constants(params)
-    lines = core_statements(cert, prec)
+    step = step_c(cert, prec)
+    lines = step.set_gains + step.pre + step.tail
     portable_expm1 = prec.expm1 == "pam_ftc_expm1f" and any("pam_ftc_expm1f" in x for x in lines)
     if portable_expm1 and not expm1_args_nonpositive(cert.function, {i for i, m in enumerate(STEP_INPUTS)
                                                                      if m in GAINS}):
         raise CertificationError("an expm1 of the step is not -(product of gains): outside pam_ftc_expm1f's "
                                  "domain x <= 0")
-    fast = fast_path_statements(cert, prec)
     names = describe(cert)
     f = cert.function
     if saturate and {f.name_out(o) for o in cert.outputs_of(cert.post_sigma)} != {m.name + "_next" for m in STATE}:
         raise CertificationError("with saturation every estimate must follow sigma (the template commits them so)")
-    res_members = [*STEP_OUTPUTS, *([Member("v_raw", 1, "V", "18", "v before the valve limit")] if saturate else [])]
-    n_res = sum(m.size for m in res_members)
-    lvalues = _lvalues(STEP_INPUTS, _INPUT_PREFIX)
-    off = res_offsets(cert)
-    t_outs, s_outs = cert.outputs_of(cert.post, tested=True), cert.outputs_of(cert.post_sigma, tested=True)
-    if saturate and set(s_outs) != set(cert.outputs_of(cert.post_sigma)):
+    if saturate and set(cert.outputs_of(cert.post_sigma, tested=True)) != set(cert.outputs_of(cert.post_sigma)):
         raise CertificationError("with saturation every estimate must be tested at sigma = 1 and 0")
-    pre_res = [f"res[{off[o] + nz}]" for o in cert.outputs_of(cert.pre, tested=True) for nz in range(f.numel_out(o))]
-    corners = [f"{f.name_out(o)}_{c}" for c in ("hi", "lo") for o in t_outs] + \
-        [f"{f.name_out(o)}_{c}[{nz}]" for c in ("on", "off") for o in s_outs for nz in range(f.numel_out(o))]
-    sum_terms = pre_res + corners + [lvalues[i][nz] for i, nz in cert.explicit]
-    fast.update(explicit=names["explicit"], n_covered=len(names["covered"]), sum=_tree(sum_terms, "{0} + {1}", True),
-                gain_min=_tree([f"g->{m.name}" for m in GAINS], "pam_ftc_min({0}, {1})", False),
-                t_tested=[f.name_out(o) for o in t_outs],
-                sigma_outputs=[{"name": f.name_out(o), "state": f.name_out(o)[:-len("_next")], "size": f.numel_out(o)}
-                               for o in s_outs])
+    gain_names = {m.name for m in GAINS}
+    fast = {"explicit": [x for x in names["explicit"] if x not in gain_names], "n_covered": len(names["covered"])}
     gain_values = {**dataclasses.asdict(params.gains), "ts": params.simulation.ts}
     return {
         "precision": prec.name, "real": prec.ctype, "fsuffix": prec.fsuffix,
@@ -295,16 +120,16 @@ def context(params: Params, precision: str) -> dict:
         "regressor": c.regressor, "discretization": c.discretization, "robust": robust, "saturate": saturate,
         "constants": [{"m": m, "macro": MACROS[m.name], "value": prec.literal(constants[m.name]),
                        "exact": constants[m.name]} for m in CONSTANTS if m.name in constants],
-        "res_members": res_members,
         "constant_value": {name: prec.literal(x) for name, x in constants.items()},
         **_constant_derivation(params, constants),
         "gains": [{"m": m, "default": prec.literal(gain_values[m.name])} for m in GAINS],
         "state": [{"m": m, "init": [prec.literal(x) for x in getattr(params.initial, m.name)]} for m in STATE],
         "input": INPUT, "output": OUTPUT, "step_outputs": STEP_OUTPUTS,
-        "n_res": n_res, "core": lines, "fast": fast,
+        "step": step, "step_sum": _tree(step.terms, "{0} + {1}", True), "fast": fast, "ready": f"0x{READY:08X}u",
         "n_instructions": cert.function.n_instructions(), "zero": prec.literal(0.0),
         "portable_tanh": prec.tanh == "pam_ftc_tanhf" and any("pam_ftc_tanhf" in x for x in lines),
-        "portable_expm1": portable_expm1, "minmax": any(f"fmin{prec.fsuffix}(" in x for x in lines),
+        "portable_expm1": portable_expm1, "minmax": any(f"{prec.fmin}(" in x or f"{prec.fmax}(" in x for x in lines),
+        "uses_fmin": any(f"{prec.fmin}(" in x for x in lines), "uses_fmax": any(f"{prec.fmax}(" in x for x in lines),
         "pm": {"small": prec.literal(pm.SMALL), "saturate": prec.literal(pm.SATURATE),
                "poly": [prec.literal(c) for c in pm.TANH_POLY], "inv_ln2": prec.literal(pm.INV_LN2),
                "ln2_hi": prec.literal(pm.LN2_HI), "ln2_lo": prec.literal(pm.LN2_LO),
@@ -357,15 +182,57 @@ def _tree(terms: list[str], fmt: str, wrap: bool) -> str:
     return level[0]
 
 
-def render_tree(params: Params) -> dict[str, str]:
-    """Every generated file, relative path -> text (c/ and c_f32/ with the same names)."""
+PREFIX_RULE = "a C identifier of lower-case letters, digits and single underscores, starting with a letter, " \
+    "at most 28 characters, not ending in '_'"
+_PREFIX = re.compile(r"[a-z](?:[a-z0-9]|_(?!_))*")
+_NAME = re.compile(r"\b(pam_ftc|PAM_FTC)(?=\b|_)")
+
+
+def check_prefix(prefix: str) -> str:
+    """``prefix`` if it is a valid --prefix (PREFIX_RULE), else ValueError saying why."""
+    if not (_PREFIX.fullmatch(prefix) and len(prefix) <= 28 and not prefix.endswith("_")):
+        raise ValueError(f"--prefix {prefix!r}: must be {PREFIX_RULE}")
+    return prefix
+
+
+def build_names(prefix: str | None) -> dict[str, str]:
+    """The name of each build's symbols: pam_ftc for both without a prefix (interchangeable builds);
+    with one, NAME for the double build and NAME_f32 for the single, so both precisions link together."""
+    if prefix is None:
+        return {folder: "pam_ftc" for folder in BUILDS}
+    check_prefix(prefix)
+    return {"c": prefix, "c_f32": f"{prefix}_f32"}
+
+
+def rename(text: str, name: str) -> str:
+    """Every pam_ftc / PAM_FTC identifier (functions, types, macros, header guard, file names, CMake
+    target) of a generated file renamed to ``name`` / its upper case."""
+    return _NAME.sub(lambda m: name if m.group(1) == "pam_ftc" else name.upper(), text)
+
+
+def render_tree(params: Params, prefix: str | None = None) -> dict[str, str]:
+    """Every generated file, relative path -> text (c/ and c_f32/; their names see build_names)."""
     env, files = _env(), {}
+    names = build_names(prefix)
     for folder, precision in BUILDS.items():
         ctx = context(params, precision)
+        if prefix is not None:
+            ctx["outputs"] = {**ctx["outputs"], "regenerate": f"{ctx['outputs']['regenerate']} --prefix {prefix}"
+                              if ctx["outputs"]["regenerate"].startswith("python") else
+                              f"python -m codegen --params {_shown(params)} --prefix {prefix}"}
         for tmpl, name in (("pam_ftc.h.j2", "pam_ftc.h"), ("pam_ftc.c.j2", "pam_ftc.c"),
                            ("CMakeLists.txt.j2", "CMakeLists.txt"), ("DEVIATIONS.md.j2", "DEVIATIONS.md")):
-            files[f"{folder}/{name}"] = env.get_template(tmpl).render(**ctx, template=tmpl, file=name)
+            text = env.get_template(tmpl).render(**ctx, template=tmpl, file=name)
+            if prefix is not None:
+                text, name = rename(text, names[folder]), rename(name, names[folder])
+            files[f"{folder}/{name}"] = text
     return files
+
+
+def _shown(params: Params) -> str:
+    from derivation.cli import ROOT
+    path = Path(params.path).resolve()
+    return path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else path.name
 
 
 def tree_digest(files: dict[str, str]) -> str:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -25,9 +26,17 @@ STATUS = {0: "PAM_FTC_OK", 1: "PAM_FTC_ERR_ARG", 2: "PAM_FTC_ERR_GAINS", 3: "PAM
           4: "PAM_FTC_ERR_STATE", 5: "PAM_FTC_ERR_RANGE"}
 
 
-def _struct(name: str, members, real) -> type[ctypes.Structure]:
-    fields = [(m.name, real if m.size == 1 else real * m.size) for m in members]
+def _struct(name: str, members, real, extra=()) -> type[ctypes.Structure]:
+    fields = [(m.name, real if m.size == 1 else real * m.size) for m in members] + list(extra)
     return type(name, (ctypes.Structure,), {"_fields_": fields})
+
+
+def header_macro(header: str, name: str) -> int:
+    """An integer macro of a generated header, e.g. PAM_FTC_N_K."""
+    m = re.search(rf"^#define {name} (0x[0-9A-Fa-f]+|\d+)u?\b", header, re.M)
+    if m is None:
+        raise ValueError(f"{name} is not defined in the header")
+    return int(m.group(1), 0)
 
 
 def compile_shared(src_dir: Path, build_dir: Path = BUILD, extra_flags: tuple[str, ...] = (),
@@ -69,7 +78,9 @@ class CController:
         self.real = ctypes.c_float if self.single else ctypes.c_double
         self.dtype = np.float32 if self.single else np.float64
         self.Gains = _struct("pam_ftc_gains", GAINS, self.real)
-        self.State = _struct("pam_ftc_state", STATE, self.real)
+        self.n_k = header_macro(header, "PAM_FTC_N_K")
+        self.State = _struct("pam_ftc_state", STATE, self.real,
+                             [("k", self.real * self.n_k), ("ready", ctypes.c_uint32)])
         self.Input = _struct("pam_ftc_input", INPUT, self.real)
         self.Output = _struct("pam_ftc_output", OUTPUT, self.real)
         self.lib = ctypes.CDLL(str(compile_shared(src_dir, build_dir, extra_flags, extra_sources)))
@@ -77,7 +88,8 @@ class CController:
         self.lib.pam_ftc_gains_default.argtypes = [P(self.Gains)]
         self.lib.pam_ftc_gains_default.restype = None
         self.lib.pam_ftc_init.argtypes = [P(self.State), P(self.Gains)]
-        self.lib.pam_ftc_step.argtypes = [P(self.State), P(self.Gains), P(self.Input), P(self.Output)]
+        self.lib.pam_ftc_set_gains.argtypes = [P(self.State), P(self.Gains)]
+        self.lib.pam_ftc_step.argtypes = [P(self.State), P(self.Input), P(self.Output)]
 
     def gains_default(self):
         g = self.Gains()
@@ -96,17 +108,29 @@ class CController:
         rc = self.lib.pam_ftc_init(ctypes.byref(st), ctypes.byref(gains if gains is not None else self.gains_default()))
         return rc, st
 
-    def step(self, state, gains, inp):
-        """One pam_ftc_step; ``state`` is advanced in place. Returns (status, Output)."""
+    def set_gains(self, state, gains) -> int:
+        """pam_ftc_set_gains: validate ``gains`` and store their constants in ``state`` (estimates kept)."""
+        return self.lib.pam_ftc_set_gains(ctypes.byref(state), ctypes.byref(gains))
+
+    def step(self, state, inp):
+        """One pam_ftc_step with the gains last set in ``state``, advanced in place. Returns (status, Output)."""
         out = self.Output()
-        rc = self.lib.pam_ftc_step(ctypes.byref(state), ctypes.byref(gains), ctypes.byref(inp), ctypes.byref(out))
+        rc = self.lib.pam_ftc_step(ctypes.byref(state), ctypes.byref(inp), ctypes.byref(out))
         return rc, out
 
+    def state_for(self, gains, p_hat, g_hat):
+        """A state holding ``gains`` (if valid; else one no step accepts: PAM_FTC_ERR_GAINS) and these estimates."""
+        st = self.State()
+        self.set_gains(st, gains)
+        st.p_hat[:] = list(p_hat)
+        st.g_hat[:] = list(g_hat)
+        return st
+
     def step_vector(self, z: np.ndarray) -> tuple[int, np.ndarray]:
-        """Step from one flat vector in layout.STEP_INPUTS order; returns (status, flat STEP_OUTPUTS)."""
+        """Step from one flat vector in layout.STEP_INPUTS order (gains set first); returns (status, flat
+        STEP_OUTPUTS)."""
         z = np.asarray(z, dtype=np.float64)
         inp = self.Input(*z[:5])
-        st = self.State((self.real * 3)(*z[5:8]), (self.real * 4)(*z[8:12]))
-        g = self.Gains(*z[12:20])
-        rc, out = self.step(st, g, inp)
+        st = self.state_for(self.Gains(*z[12:20]), z[5:8], z[8:12])
+        rc, out = self.step(st, inp)
         return rc, np.array([out.v, out.s, *st.p_hat, *st.g_hat], dtype=np.float64)

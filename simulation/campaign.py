@@ -245,8 +245,9 @@ def run_batch(params_path: str, sc: dict, regressor: str, record: bool = False, 
         if record:
             traj["t"].append(k0 * ts), traj["yd"].append(ref[0, 0].copy())
             traj["x1"].append(np.where(alive.astype(bool), x[:, 0], np.nan))     # a diverged loop ends its line
-        block_fn(n, len(kk), c.substeps, ts, k0, k_window, v_max, JUMP, ctypes.byref(gains), _ptr(state), _ptr(x),
-                 _ptr(alive, ctypes.c_int), _ptr(acc), _ptr(ref), _ptr(rho), _ptr(phi), _ptr(dist))
+        if block_fn(n, len(kk), c.substeps, ts, k0, k_window, v_max, JUMP, ctypes.byref(gains), _ptr(state), _ptr(x),
+                    _ptr(alive, ctypes.c_int), _ptr(acc), _ptr(ref), _ptr(rho), _ptr(phi), _ptr(dist)) < 0:
+            raise RuntimeError("pam_ftc_set_gains refused the params file's gains")
         if record:   # acc[:, 6] holds the v this sample gave every scenario still alive
             traj["v"].append(np.where(alive.astype(bool), acc[:, 6], np.nan))
     eta = c.rho_min * vals.omega2

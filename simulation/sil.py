@@ -83,7 +83,7 @@ def run_sil(params: Params, precision: str = "double", plant: str = "linear", re
         inp.x1, inp.x2 = x[0], x[1]
         inp.yd, inp.yd_dot, inp.yd_ddot = reference(params, t)
         out["p_hat"][k], out["g_hat"][k] = state.p_hat[:], state.g_hat[:]
-        rc, o = ctl.step(state, gains, inp)
+        rc, o = ctl.step(state, inp)
         if rc != 0:
             stopped = {"t": t, "reason": f"pam_ftc_step returned {STATUS.get(rc, rc)}"}
             break

@@ -21,7 +21,10 @@ BUILDS = ["c", "c_f32"]
 
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Wshadow",
           "-Wdouble-promotion", "-Wfloat-conversion", "-Wmissing-prototypes",
-          "-Wstrict-prototypes", "-Werror", "-ffp-contract=off"]
+          "-Wstrict-prototypes", "-Wfloat-equal", "-Wdeclaration-after-statement", "-Werror",
+          "-ffp-contract=off"]
+CXX_STRICT = ["-std=c++11", "-x", "c++", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wold-style-cast",
+              "-Wconversion", "-Wfloat-equal", "-Werror", "-ffp-contract=off"]
 SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1"]
 
 FORBIDDEN_CALLS = {"malloc", "calloc", "realloc", "free", "printf", "fprintf", "puts",
@@ -29,12 +32,10 @@ FORBIDDEN_CALLS = {"malloc", "calloc", "realloc", "free", "printf", "fprintf", "
 # nm types of writable data: initialised (D d), zero-initialised (B b), common (C),
 # small initialised/zero data on some targets (G g S s).
 DATA_TYPES = set("DdBbCGgSs")
-# libm symbols the single build may reference: tanh and expm1 are its own (pam_ftc_tanhf, pam_ftc_expm1f),
-# whose bits do not depend on the target's libm
-FLOAT_LIBM = {"sqrtf", "fabsf"}
-# and, in issue 11's variant trees, fminf (robust "sampled": the capped width; saturate: the limit) and
-# fmaxf (saturate): exact IEEE minNum/maxNum (C99 F.9.9.2-3), the same bits from every libm
-VARIANT_FLOAT_LIBM = {"fminf", "fmaxf"}
+# libm symbols the single build may reference: none. tanh, expm1, sqrt, |x|, min and max are its own
+# (pam_ftc_tanhf, ...), so it links without libm under any flags (issue 12)
+FLOAT_LIBM: set[str] = set()
+VARIANT_FLOAT_LIBM: set[str] = set()
 DOUBLE_LIBM = {"tanh", "sqrt", "fabs", "exp", "expm1", "pow", "log", "log1p", "sin", "cos",
                "tan", "atan", "atan2", "cosh", "sinh", "fmod", "floor", "ceil", "hypot",
                "fmax", "fmin", "copysign"}
@@ -109,8 +110,7 @@ def test_strict_c99_compile(build, tmp_path):
 @pytest.mark.parametrize("build", BUILDS)
 def test_compiles_as_cxx(build, tmp_path):
     obj = tmp_path / "pam_ftc_cxx.o"
-    run(["g++", "-std=c++11", "-x", "c++", "-Wall", "-Wextra", "-Werror",
-         "-I", src_dir(build), "-c", src_dir(build) / "pam_ftc.c", "-o", obj])
+    run(["g++", *CXX_STRICT, "-I", src_dir(build), "-c", src_dir(build) / "pam_ftc.c", "-o", obj])
     assert obj.is_file()
 
 
@@ -124,7 +124,9 @@ def test_no_pragma(build):
 
 def build_and_run_api_test(build: str, out_dir: Path, *flags: str) -> subprocess.CompletedProcess:
     exe = out_dir / f"test_api_{build}"
-    run(["gcc", *STRICT, *flags, "-I", src_dir(build), TEST_API, src_dir(build) / "pam_ftc.c",
+    # the test program compares exact values on purpose (-Wno-float-equal); compile_object checks the
+    # generated file under -Wfloat-equal
+    run(["gcc", *STRICT, "-Wno-float-equal", *flags, "-I", src_dir(build), TEST_API, src_dir(build) / "pam_ftc.c",
          "-o", exe, "-lm"])
     proc = run([exe], cwd=out_dir)
     assert proc.returncode == 0
@@ -152,7 +154,7 @@ def test_no_heap_no_stdio_no_mutable_state(build, opt, tmp_path):
     obj = compile_object(build, tmp_path, opt)
     syms = nm_symbols(obj)
     names = {name.split("@")[0] for _, name in syms}
-    assert {"pam_ftc_gains_default", "pam_ftc_init", "pam_ftc_step"} <= names
+    assert {"pam_ftc_gains_default", "pam_ftc_init", "pam_ftc_set_gains", "pam_ftc_step"} <= names
     bad_calls = sorted(undefined(obj) & FORBIDDEN_CALLS)
     assert not bad_calls, f"{build} {opt}: references {bad_calls}"
     data = sorted((typ, name) for typ, name in syms if typ in DATA_TYPES)
@@ -196,4 +198,4 @@ def test_cmake_static_library(build, tmp_path):
     lib = bdir / "libpam_ftc.a"
     assert lib.is_file(), f"no libpam_ftc.a in {sorted(p.name for p in bdir.iterdir())}"
     names = {name for _, name in nm_symbols(lib)}
-    assert {"pam_ftc_gains_default", "pam_ftc_init", "pam_ftc_step"} <= names
+    assert {"pam_ftc_gains_default", "pam_ftc_init", "pam_ftc_set_gains", "pam_ftc_step"} <= names

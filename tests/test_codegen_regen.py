@@ -68,7 +68,7 @@ def test_failure_during_generation_leaves_tree(tmp_path, monkeypatch):
     def boom(*a, **k):
         raise NotImplementedError("CasADi operation OP_FOO has no C printer")
 
-    monkeypatch.setattr(emit, "core_statements", boom)
+    monkeypatch.setattr(emit, "step_c", boom)
     assert cli.main(["--out", str(out)]) == 1
     assert tree_hash(out) == before
     assert not [p for p in out.iterdir() if p.name.startswith(".codegen-")]

@@ -44,15 +44,18 @@ def test_exact_single_build_uses_portable_expm1(exact_tree, tmp_path, opt):
     text = (exact_tree / "c_f32" / "pam_ftc.c").read_text()
     src = re.sub(r"/\*.*?\*/", " ", text, flags=re.DOTALL)         # code only
     assert "static pam_ftc_real pam_ftc_expm1f(pam_ftc_real x)" in src
-    assert src.count("pam_ftc_expm1f(w") == 4              # both leakage factors, in the core and the fast path
+    assert src.count("pam_ftc_expm1f(w") == 2              # both leakage factors, once each
+    # ... and both in pam_ftc_set_gains: they depend on the gains alone, so the step never calls expm1
+    set_gains = src[src.index("int pam_ftc_set_gains("):src.index("int pam_ftc_init(")]
+    assert set_gains.count("pam_ftc_expm1f(w") == 2
     assert re.search(r"\bexpm1f?\s*\(", src.replace("pam_ftc_expm1f", "")) is None
-    assert "expm1 as pam_ftc_expm1f (no libm expm1f)" in (exact_tree / "c_f32" / "pam_ftc.h").read_text()
+    assert "with the file's own tanh, sqrt, |x|, expm1" in (exact_tree / "c_f32" / "pam_ftc.h").read_text()
     assert re.search(r"\bexpm1\(", (exact_tree / "c" / "pam_ftc.c").read_text())   # double keeps libm's
     obj = tmp_path / "exact_f32.o"
     subprocess.run(["gcc", *STRICT, opt, "-c", str(exact_tree / "c_f32" / "pam_ftc.c"), "-o", str(obj)], check=True)
     nm = subprocess.run(["nm", "-P", str(obj)], capture_output=True, text=True, check=True).stdout
     undefined = {p[0] for p in (line.split() for line in nm.splitlines()) if len(p) >= 2 and p[1] == "U"}
-    assert undefined <= {"sqrtf", "fabsf"}, sorted(undefined)
+    assert undefined == set(), sorted(undefined)
 
 
 def test_euler_build_has_no_expm1():

@@ -262,7 +262,7 @@ def test_api_program_on_a_sampled_saturated_tree(tmp_path):
     for build in ("c", "c_f32"):
         for flags in (["-O2"], SANITIZE):
             exe = tmp_path / f"api_{build}_{len(flags)}"
-            run(["gcc", *STRICT, *flags, "-I", out / build, TEST_API, out / build / "pam_ftc.c", "-o", exe, "-lm"])
+            run(["gcc", *STRICT, "-Wno-float-equal", *flags, "-I", out / build, TEST_API, out / build / "pam_ftc.c", "-o", exe, "-lm"])
             proc = run([exe], cwd=tmp_path)
             assert "all checks passed" in proc.stdout and "robust sampled, saturated" in proc.stdout
 

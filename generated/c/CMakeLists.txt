@@ -13,9 +13,7 @@ target_include_directories(pam_ftc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(pam_ftc PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 # Results are compared bit for bit across compilers: never contract a*b + c into an FMA.
 target_compile_options(pam_ftc PRIVATE $<$<C_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
-if(NOT CMAKE_CROSSCOMPILING OR CMAKE_SYSTEM_NAME STREQUAL "Linux")
-  find_library(PAM_FTC_LIBM m)
-  if(PAM_FTC_LIBM)
-    target_link_libraries(pam_ftc PUBLIC ${PAM_FTC_LIBM})
-  endif()
+# libm (sqrt, fabs, tanh), native and cross builds alike (newlib's libm.a for arm-none-eabi).
+if(NOT MSVC)
+  target_link_libraries(pam_ftc PUBLIC m)
 endif()

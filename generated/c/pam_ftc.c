@@ -14,106 +14,14 @@
 #include <math.h>
 #include <stddef.h>
 
-/* Results of the numeric core, in this order. */
-#define PAM_FTC_RES_V 0  /* 1 value */
-#define PAM_FTC_RES_S 1  /* 1 value */
-#define PAM_FTC_RES_P_HAT_NEXT 2  /* 3 values */
-#define PAM_FTC_RES_G_HAT_NEXT 5  /* 4 values */
-#define PAM_FTC_N_RES 9
-
-/* The numeric core: CasADi's instruction list of the step (85 instructions, each value
- * computed once), printed in double precision: everything that does not need tanh first, then
- * tanh and v. Reads the estimates at the start of the sample; checks nothing (pam_ftc_step does). */
-static void pam_ftc_core(const pam_ftc_input *in, const pam_ftc_state *st,
-                         const pam_ftc_gains *g, pam_ftc_real res[PAM_FTC_N_RES])
-{
-    pam_ftc_real tanh_arg;
-    const pam_ftc_real w0 = st->p_hat[2];
-    const pam_ftc_real w1 = in->x2;
-    const pam_ftc_real w2 = in->yd_dot;
-    const pam_ftc_real w3 = w1 - w2;
-    const pam_ftc_real w4 = st->p_hat[0];
-    const pam_ftc_real w5 = w3*w4;
-    const pam_ftc_real w6 = w0 + w5;
-    const pam_ftc_real w7 = st->p_hat[1];
-    const pam_ftc_real w8 = in->x1;
-    const pam_ftc_real w9 = w7*w8;
-    const pam_ftc_real w10 = w6 + w9;
-    const pam_ftc_real w11 = g->lambda_s;
-    const pam_ftc_real w12 = in->yd;
-    const pam_ftc_real w13 = w8 - w12;
-    const pam_ftc_real w14 = w11*w13;
-    const pam_ftc_real w15 = w3 + w14;
-    const pam_ftc_real w16 = g->gamma0;
-    const pam_ftc_real w17 = w15*w16;
-    const pam_ftc_real w18 = w10 + w17;
-    const pam_ftc_real w19 = st->g_hat[0];
-    const pam_ftc_real w20 = w8*w8;
-    const pam_ftc_real w21 = w1*w1;
-    const pam_ftc_real w22 = w20 + w21;
-    const pam_ftc_real w23 = sqrt(w22);
-    const pam_ftc_real w24 = st->g_hat[1];
-    const pam_ftc_real w25 = w23*w24;
-    const pam_ftc_real w26 = w19 + w25;
-    const pam_ftc_real w27 = st->g_hat[2];
-    const pam_ftc_real w28 = w22*w27;
-    const pam_ftc_real w29 = w26 + w28;
-    const pam_ftc_real w30 = st->g_hat[3];
-    const pam_ftc_real w31 = fabs(w10);
-    const pam_ftc_real w32 = w30*w31;
-    const pam_ftc_real w33 = w29 + w32;
-    res[1] = w15;
-    const pam_ftc_real w38 = 1.0;
-    const pam_ftc_real w39 = g->gamma1;
-    const pam_ftc_real w40 = g->ts;
-    const pam_ftc_real w41 = w39*w40;
-    const pam_ftc_real w42 = g->h1;
-    const pam_ftc_real w43 = w41*w42;
-    const pam_ftc_real w44 = w38 - w43;
-    const pam_ftc_real w45 = w44*w4;
-    const pam_ftc_real w46 = w41*w15;
-    const pam_ftc_real w47 = w46*w3;
-    const pam_ftc_real w48 = w45 + w47;
-    res[2] = w48;
-    const pam_ftc_real w49 = w44*w7;
-    const pam_ftc_real w50 = w46*w8;
-    const pam_ftc_real w51 = w49 + w50;
-    res[3] = w51;
-    const pam_ftc_real w52 = w44*w0;
-    const pam_ftc_real w53 = w46 + w52;
-    res[4] = w53;
-    const pam_ftc_real w54 = g->gamma2;
-    const pam_ftc_real w55 = w54*w40;
-    const pam_ftc_real w56 = fabs(w15);
-    const pam_ftc_real w57 = w55*w56;
-    const pam_ftc_real w58 = g->h2;
-    const pam_ftc_real w59 = w55*w58;
-    const pam_ftc_real w60 = w38 - w59;
-    const pam_ftc_real w61 = w60*w19;
-    const pam_ftc_real w62 = w57 + w61;
-    res[5] = w62;
-    const pam_ftc_real w63 = w60*w24;
-    const pam_ftc_real w64 = w57*w23;
-    const pam_ftc_real w65 = w63 + w64;
-    res[6] = w65;
-    const pam_ftc_real w66 = w60*w27;
-    const pam_ftc_real w67 = w57*w22;
-    const pam_ftc_real w68 = w66 + w67;
-    res[7] = w68;
-    const pam_ftc_real w69 = w60*w30;
-    const pam_ftc_real w70 = w57*w31;
-    const pam_ftc_real w71 = w69 + w70;
-    res[8] = w71;
-    const pam_ftc_real w72 = w33*w15;
-    const pam_ftc_real w73 = g->eps_v;
-    const pam_ftc_real w74 = w72/w73;
-    tanh_arg = w74;
-    const pam_ftc_real w34 = tanh(tanh_arg);
-    const pam_ftc_real w35 = w33*w34;
-    const pam_ftc_real w36 = w18 + w35;
-    const pam_ftc_real w37 = -w36;
-    res[0] = w37;
-}
+/* A conversion that C++ (-Wold-style-cast) and C (-Wconversion) both accept without a warning. */
+#ifndef PAM_FTC_CAST
+#ifdef __cplusplus
+#define PAM_FTC_CAST(T, x) (static_cast<T>(x))
+#else
+#define PAM_FTC_CAST(T, x) ((T)(x))
+#endif
+#endif
 
 void pam_ftc_gains_default(pam_ftc_gains *g)
 {
@@ -141,6 +49,60 @@ static int pam_ftc_gains_valid(const pam_ftc_gains *g)
         && isfinite(g->ts) && (g->ts > 0.0);
 }
 
+/* Validate the gains, then compute the coefficients k[] the step reads: the 15 instructions of the
+ * step that depend on the gains alone, evaluated here once instead of every sample (same operations, same
+ * bits). The header lists k[]. */
+int pam_ftc_set_gains(pam_ftc_state *st, const pam_ftc_gains *g)
+{
+    int rc;
+    if ((st == NULL) || (g == NULL)) {
+        rc = PAM_FTC_ERR_ARG;
+    } else if (!pam_ftc_gains_valid(g)) {
+        rc = PAM_FTC_ERR_GAINS;
+    } else {
+        const pam_ftc_real w11 = g->lambda_s;
+        const pam_ftc_real w16 = g->gamma0;
+        const pam_ftc_real w38 = 1.0;
+        const pam_ftc_real w39 = g->gamma1;
+        const pam_ftc_real w40 = g->ts;
+        const pam_ftc_real w41 = w39*w40;
+        const pam_ftc_real w42 = g->h1;
+        const pam_ftc_real w43 = w41*w42;
+        const pam_ftc_real w44 = w38 - w43;
+        const pam_ftc_real w54 = g->gamma2;
+        const pam_ftc_real w55 = w54*w40;
+        const pam_ftc_real w58 = g->h2;
+        const pam_ftc_real w59 = w55*w58;
+        const pam_ftc_real w60 = w38 - w59;
+        const pam_ftc_real w73 = g->eps_v;
+        st->k[0] = w11;
+        st->k[1] = w16;
+        st->k[2] = w41;
+        st->k[3] = w44;
+        st->k[4] = w55;
+        st->k[5] = w60;
+        st->k[6] = w73;
+        st->ready = PAM_FTC_READY;
+        rc = PAM_FTC_OK;
+    }
+    return rc;
+}
+
+int pam_ftc_init(pam_ftc_state *st, const pam_ftc_gains *g)
+{
+    int rc = pam_ftc_set_gains(st, g);
+    if (rc == PAM_FTC_OK) {
+        st->p_hat[0] = 0.0;
+        st->p_hat[1] = 0.0;
+        st->p_hat[2] = 0.0;
+        st->g_hat[0] = 0.0;
+        st->g_hat[1] = 0.0;
+        st->g_hat[2] = 0.0;
+        st->g_hat[3] = 0.0;
+    }
+    return rc;
+}
+
 static int pam_ftc_all_finite(const pam_ftc_real *x, int n)
 {
     int i;
@@ -153,99 +115,58 @@ static int pam_ftc_all_finite(const pam_ftc_real *x, int n)
     return ok;
 }
 
-int pam_ftc_init(pam_ftc_state *st, const pam_ftc_gains *g)
+/* The slow path's verdict on a sample the step refused: the contract's first failing check. */
+static int pam_ftc_diagnose(const pam_ftc_state *st, const pam_ftc_input *in)
 {
     int rc;
-    if ((st == NULL) || (g == NULL)) {
-        rc = PAM_FTC_ERR_ARG;
-    } else if (!pam_ftc_gains_valid(g)) {
-        rc = PAM_FTC_ERR_GAINS;
-    } else {
-        st->p_hat[0] = 0.0;
-        st->p_hat[1] = 0.0;
-        st->p_hat[2] = 0.0;
-        st->g_hat[0] = 0.0;
-        st->g_hat[1] = 0.0;
-        st->g_hat[2] = 0.0;
-        st->g_hat[3] = 0.0;
-        rc = PAM_FTC_OK;
-    }
-    return rc;
-}
-
-/* The contract's checks in its order, for the slow path: PAM_FTC_OK if gains, inputs and estimates are valid. */
-static int pam_ftc_diagnose(const pam_ftc_state *st, const pam_ftc_gains *g, const pam_ftc_input *in)
-{
-    int rc;
-    if (!pam_ftc_gains_valid(g)) {
-        rc = PAM_FTC_ERR_GAINS;
-    } else if (!(isfinite(in->x1) && isfinite(in->x2) && isfinite(in->yd) && isfinite(in->yd_dot) && isfinite(in->yd_ddot))) {
+    if (!(isfinite(in->x1) && isfinite(in->x2) && isfinite(in->yd) && isfinite(in->yd_dot) && isfinite(in->yd_ddot))) {
         rc = PAM_FTC_ERR_INPUT;
     } else if (!(pam_ftc_all_finite(st->p_hat, PAM_FTC_N_P_HAT) && pam_ftc_all_finite(st->g_hat, PAM_FTC_N_G_HAT))) {
         rc = PAM_FTC_ERR_STATE;
     } else {
-        rc = PAM_FTC_OK;
+        rc = PAM_FTC_ERR_RANGE;
     }
     return rc;
 }
 
-/* The slow path: the ordered checks, then the whole core, every result tested before anything is committed. */
-static int pam_ftc_step_checked(pam_ftc_state *st, const pam_ftc_gains *g,
-                                const pam_ftc_input *in, pam_ftc_output *out)
-{
-    pam_ftc_real res[PAM_FTC_N_RES];
-    int rc = pam_ftc_diagnose(st, g, in);
-    if (rc == PAM_FTC_OK) {
-        pam_ftc_core(in, st, g, res);
-        if (!pam_ftc_all_finite(res, PAM_FTC_N_RES)) {
-            rc = PAM_FTC_ERR_RANGE;
-        } else {
-            int i;
-            out->v = res[PAM_FTC_RES_V];
-            out->s = res[PAM_FTC_RES_S];
-            for (i = 0; i < PAM_FTC_N_P_HAT; ++i) {
-                st->p_hat[i] = res[PAM_FTC_RES_P_HAT_NEXT + i];
-            }
-            for (i = 0; i < PAM_FTC_N_G_HAT; ++i) {
-                st->g_hat[i] = res[PAM_FTC_RES_G_HAT_NEXT + i];
-            }
-        }
-    }
-    if (rc != PAM_FTC_OK) {
-        out->v = 0.0;
-        out->s = 0.0;
-    }
-    return rc;
-}
+/* What tail[] holds after pam_ftc_tail. */
+#define PAM_FTC_TAIL_V 0
+#define PAM_FTC_N_TAIL 1
 
-static pam_ftc_real pam_ftc_min(pam_ftc_real a, pam_ftc_real b)
+/* tanh and the instructions after it: v from tanh's argument w74 and the
+ * values before tanh that they read. One call site (pam_ftc_step). */
+static void pam_ftc_tail(pam_ftc_real w74, pam_ftc_real w33, pam_ftc_real w18, pam_ftc_real tail[PAM_FTC_N_TAIL])
 {
-    return (a < b) ? a : b;
+    const pam_ftc_real w34 = tanh(w74);
+    const pam_ftc_real w35 = w33*w34;
+    const pam_ftc_real w36 = w18 + w35;
+    const pam_ftc_real w37 = -w36;
+    tail[PAM_FTC_TAIL_V] = w37;
 }
 
 /*
- * pam_ftc_step: the certified fast path (proof: codegen/certify.py), else the slow path.
+ * pam_ftc_step: CasADi's instruction list of the step (85 instructions, each value computed
+ * once; 15 of them, on the gains alone, live in pam_ftc_set_gains), each statement printed once.
  * Everything that does not need tanh is computed first, with v at tanh = +1 and -1. The sample is
- * accepted if every gain is > 0 and the sum of s, the next estimates, those two bounds of v and
- * the inputs no result depends on (yd_ddot, eps_v) is finite: that implies every
- * check of the contract passes (the other 18 inputs each reach a term of the sum through
- * + - * / sqrt |.| only, which keep inf and NaN; v lies between its two bounds). Then s and the
- * estimates are committed before tanh is called, and v after it.
+ * accepted at once if the sum of s, the next estimates, those two bounds of v, the inputs no result
+ * depends on (yd_ddot) and tanh's argument is finite (proof: codegen/certify.py;
+ * the other 18 inputs and the estimates each reach a term through + - * / sqrt |.| only, which
+ * keep inf and NaN; v lies between its two bounds). If the sum is not finite, the slow path decides
+ * from the values themselves: s, the next estimates and those inputs finite, tanh's argument not
+ * NaN, then v finite.
+ * A refused sample writes v = s = 0 and the contract's code (pam_ftc_diagnose).
  */
-int pam_ftc_step(pam_ftc_state *st, const pam_ftc_gains *g,
-                 const pam_ftc_input *in, pam_ftc_output *out)
+int pam_ftc_step(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *out)
 {
     int rc;
-    if ((st == NULL) || (g == NULL) || (in == NULL) || (out == NULL)) {
+    if ((st == NULL) || (in == NULL) || (out == NULL)) {
         rc = PAM_FTC_ERR_ARG;
+    } else if (st->ready != PAM_FTC_READY) {
+        out->v = 0.0;
+        out->s = 0.0;
+        rc = PAM_FTC_ERR_GAINS;
     } else {
-        pam_ftc_real res[PAM_FTC_N_RES];
-        pam_ftc_real tanh_arg;
-        pam_ftc_real v_hi;
-        pam_ftc_real v_lo;
-        pam_ftc_real gain_min;
-        pam_ftc_real sum;
-        /* before tanh: 80 instructions */
+        /* before tanh: 63 statements */
         const pam_ftc_real w0 = st->p_hat[2];
         const pam_ftc_real w1 = in->x2;
         const pam_ftc_real w2 = in->yd_dot;
@@ -257,12 +178,12 @@ int pam_ftc_step(pam_ftc_state *st, const pam_ftc_gains *g,
         const pam_ftc_real w8 = in->x1;
         const pam_ftc_real w9 = w7*w8;
         const pam_ftc_real w10 = w6 + w9;
-        const pam_ftc_real w11 = g->lambda_s;
+        const pam_ftc_real w11 = st->k[0];
         const pam_ftc_real w12 = in->yd;
         const pam_ftc_real w13 = w8 - w12;
         const pam_ftc_real w14 = w11*w13;
         const pam_ftc_real w15 = w3 + w14;
-        const pam_ftc_real w16 = g->gamma0;
+        const pam_ftc_real w16 = st->k[1];
         const pam_ftc_real w17 = w15*w16;
         const pam_ftc_real w18 = w10 + w17;
         const pam_ftc_real w19 = st->g_hat[0];
@@ -280,84 +201,67 @@ int pam_ftc_step(pam_ftc_state *st, const pam_ftc_gains *g,
         const pam_ftc_real w31 = fabs(w10);
         const pam_ftc_real w32 = w30*w31;
         const pam_ftc_real w33 = w29 + w32;
-        res[1] = w15;
-        const pam_ftc_real w38 = 1.0;
-        const pam_ftc_real w39 = g->gamma1;
-        const pam_ftc_real w40 = g->ts;
-        const pam_ftc_real w41 = w39*w40;
-        const pam_ftc_real w42 = g->h1;
-        const pam_ftc_real w43 = w41*w42;
-        const pam_ftc_real w44 = w38 - w43;
+        const pam_ftc_real w41 = st->k[2];
+        const pam_ftc_real w44 = st->k[3];
         const pam_ftc_real w45 = w44*w4;
         const pam_ftc_real w46 = w41*w15;
         const pam_ftc_real w47 = w46*w3;
         const pam_ftc_real w48 = w45 + w47;
-        res[2] = w48;
         const pam_ftc_real w49 = w44*w7;
         const pam_ftc_real w50 = w46*w8;
         const pam_ftc_real w51 = w49 + w50;
-        res[3] = w51;
         const pam_ftc_real w52 = w44*w0;
         const pam_ftc_real w53 = w46 + w52;
-        res[4] = w53;
-        const pam_ftc_real w54 = g->gamma2;
-        const pam_ftc_real w55 = w54*w40;
+        const pam_ftc_real w55 = st->k[4];
         const pam_ftc_real w56 = fabs(w15);
         const pam_ftc_real w57 = w55*w56;
-        const pam_ftc_real w58 = g->h2;
-        const pam_ftc_real w59 = w55*w58;
-        const pam_ftc_real w60 = w38 - w59;
+        const pam_ftc_real w60 = st->k[5];
         const pam_ftc_real w61 = w60*w19;
         const pam_ftc_real w62 = w57 + w61;
-        res[5] = w62;
         const pam_ftc_real w63 = w60*w24;
         const pam_ftc_real w64 = w57*w23;
         const pam_ftc_real w65 = w63 + w64;
-        res[6] = w65;
         const pam_ftc_real w66 = w60*w27;
         const pam_ftc_real w67 = w57*w22;
         const pam_ftc_real w68 = w66 + w67;
-        res[7] = w68;
         const pam_ftc_real w69 = w60*w30;
         const pam_ftc_real w70 = w57*w31;
         const pam_ftc_real w71 = w69 + w70;
-        res[8] = w71;
         const pam_ftc_real w72 = w33*w15;
-        const pam_ftc_real w73 = g->eps_v;
+        const pam_ftc_real w73 = st->k[6];
         const pam_ftc_real w74 = w72/w73;
-        tanh_arg = w74;
         /* v at tanh = +1 and at tanh = -1 */
         const pam_ftc_real w34_hi = 1.0;
         const pam_ftc_real w35_hi = w33*w34_hi;
         const pam_ftc_real w36_hi = w18 + w35_hi;
         const pam_ftc_real w37_hi = -w36_hi;
-        v_hi = w37_hi;
         const pam_ftc_real w34_lo = -1.0;
         const pam_ftc_real w35_lo = w33*w34_lo;
         const pam_ftc_real w36_lo = w18 + w35_lo;
         const pam_ftc_real w37_lo = -w36_lo;
-        v_lo = w37_lo;
-        gain_min = pam_ftc_min(pam_ftc_min(pam_ftc_min(g->lambda_s, g->gamma0), pam_ftc_min(g->gamma1, g->gamma2)), pam_ftc_min(pam_ftc_min(g->h1, g->h2), pam_ftc_min(g->eps_v, g->ts)));
-        sum = (((res[1] + res[2]) + (res[3] + res[4])) + ((res[5] + res[6]) + (res[7] + res[8]))) + ((v_hi + v_lo) + (in->yd_ddot + g->eps_v));
-        if ((gain_min > 0.0) && isfinite(sum)) {
-            out->s = res[PAM_FTC_RES_S];
-            st->p_hat[0] = res[PAM_FTC_RES_P_HAT_NEXT];
-            st->p_hat[1] = res[PAM_FTC_RES_P_HAT_NEXT + 1];
-            st->p_hat[2] = res[PAM_FTC_RES_P_HAT_NEXT + 2];
-            st->g_hat[0] = res[PAM_FTC_RES_G_HAT_NEXT];
-            st->g_hat[1] = res[PAM_FTC_RES_G_HAT_NEXT + 1];
-            st->g_hat[2] = res[PAM_FTC_RES_G_HAT_NEXT + 2];
-            st->g_hat[3] = res[PAM_FTC_RES_G_HAT_NEXT + 3];
-            {
-                const pam_ftc_real w34 = tanh(tanh_arg);
-                const pam_ftc_real w35 = w33*w34;
-                const pam_ftc_real w36 = w18 + w35;
-                const pam_ftc_real w37 = -w36;
-                out->v = w37;
+        const pam_ftc_real sum = (((w15 + w48) + (w51 + w53)) + ((w62 + w65) + (w68 + w71))) + ((w37_hi + w37_lo) + (in->yd_ddot + w74));
+        const int fast = isfinite(sum);
+        pam_ftc_real tail[PAM_FTC_N_TAIL];
+        rc = PAM_FTC_ERR_RANGE;
+        if (fast || (isfinite(w15) && isfinite(w48) && isfinite(w51) && isfinite(w53) && isfinite(w62) && isfinite(w65) && isfinite(w68) && isfinite(w71) && isfinite(in->yd_ddot) && !isnan(w74))) {
+            pam_ftc_tail(w74, w33, w18, tail);
+            if (fast || (isfinite(tail[PAM_FTC_TAIL_V]))) {
+                out->v = tail[PAM_FTC_TAIL_V];
+                out->s = w15;
+                st->p_hat[0] = w48;
+                st->p_hat[1] = w51;
+                st->p_hat[2] = w53;
+                st->g_hat[0] = w62;
+                st->g_hat[1] = w65;
+                st->g_hat[2] = w68;
+                st->g_hat[3] = w71;
+                rc = PAM_FTC_OK;
             }
-            rc = PAM_FTC_OK;
-        } else {
-            rc = pam_ftc_step_checked(st, g, in, out);
+        }
+        if (rc != PAM_FTC_OK) {
+            out->v = 0.0;
+            out->s = 0.0;
+            rc = pam_ftc_diagnose(st, in);
         }
     }
     return rc;

@@ -13,10 +13,18 @@
 #define PAM_FTC_H
 
 /*
+ * Build: compile this file with -ffp-contract=off (GCC, Clang; CMakeLists.txt here does). GCC's
+ * default for GNU C (-ffp-contract=fast) fuses a*b + c into FMAs where the target has them (Cortex-M4F,
+ * x86 with -mfma) and changes the low bits of every result; the README states the measured difference.
+ * No -std, -O, float ABI or -ffreestanding choice changes the results.
+ * Links with libm: sqrt, fabs, tanh (-lm; CMakeLists.txt links it, cross builds included).
+ *
  * Contract
  * --------
+ * pam_ftc_set_gains() validates the gains once and stores the constants the step derives from them
+ * (k[] below); pam_ftc_init() does the same and sets the estimates to the params file's start.
  * pam_ftc_step() is one sample of the controller. From the estimates held at the start of the
- * call it computes
+ * call and the gains last set it computes
  *     e1 = x1 - yd,  e2 = x2 - yd_dot,  s = lambda_s*e1 + e2                          (8), (9)
  *     phi = [e2, x1, 1] ("paper") or [e2, x1, yd_ddot] ("reference")                 (13)
  *     v_a = -p_hat^T phi,  w = [1, ||x||, ||x||^2, |v_a|],  ||x|| = sqrt(x1^2 + x2^2)  (19), (17)
@@ -26,28 +34,34 @@
  *     p_hat += ts*(gamma1*s*phi - h1*gamma1*p_hat)                                    (21), Euler
  *     G_hat += ts*(gamma2*|s|*w - h2*gamma2*G_hat)                                    (22), Euler
  *
- * Errors leave *st untouched. For every code but PAM_FTC_ERR_ARG, out->v = out->s = 0 (a safe
- * command); PAM_FTC_ERR_ARG writes nothing. Checked in this order:
+ * pam_ftc_set_gains / pam_ftc_init: PAM_FTC_ERR_ARG (a NULL pointer) or PAM_FTC_ERR_GAINS (a gain not
+ * finite or not > 0) leave *st untouched, so a controller running with valid gains keeps them.
+ * Change gains at run time only through pam_ftc_set_gains (it keeps the estimates).
+ *
+ * pam_ftc_step: errors leave *st untouched. For every code but PAM_FTC_ERR_ARG, out->v = out->s = 0
+ * (a safe command); PAM_FTC_ERR_ARG writes nothing. Checked in this order:
  *     PAM_FTC_ERR_ARG    a NULL pointer
- *     PAM_FTC_ERR_GAINS  a gain not finite or not > 0
+ *     PAM_FTC_ERR_GAINS  *st holds no valid gains (pam_ftc_init / pam_ftc_set_gains never succeeded on it)
  *     PAM_FTC_ERR_INPUT  an input member not finite
  *     PAM_FTC_ERR_STATE  an estimate in *st not finite (a corrupted state)
  *     PAM_FTC_ERR_RANGE  finite inputs whose result would not be finite in this precision
  *                        (e.g. ||x||^2 overflowing); the estimates are not advanced
- * The outcome is as if checked in this order; the implementation computes first and accepts on one
- * fast test proven (at generation, codegen/certify.py) to imply all of these checks: every gain > 0
- * and a sum of the results, of v's bounds at tanh = +-1 and of the inputs no result depends on
- * finite. It runs the ordered checks only when that test fails.
- * So the estimates never become non-finite. Guards: tanh's argument s*G_hat^T w/eps_v may be
- * +-inf for huge s, where tanh is exactly +-1, so it needs none; every output and next estimate
- * is shown finite before it is committed.
+ * The outcome is as if checked in this order; the step computes first and accepts on one test, a
+ * sum proven (at generation, codegen/certify.py) to be finite only if every check passes (pam_ftc.c
+ * says which terms); it diagnoses only a refused sample. The test does not trust k[]: whatever its
+ * contents, an OK step has finite outputs and estimates (a k[] that set_gains did not write can
+ * only turn a sample into PAM_FTC_ERR_RANGE). So the estimates never become non-finite.
  *
  * Properties: C99, no heap, no stdio, no file-scope mutable state; reentrant (all state is in
- * the caller's pam_ftc_state). Only this file's double type is used.
- * The double (generated/c) and single (generated/c_f32) builds share every name: link one.
+ * the caller's pam_ftc_state). Only this file's double type is used. Floating-point traps must be
+ * off (the C default): the step computes with non-finite values before it refuses them.
+ * The double (generated/c) and single (generated/c_f32) builds share every name: to link
+ * both, or two controllers, into one image, generate them with python -m codegen --prefix NAME.
  * Units: rad, rad/s, V, s, as in paper.toml; no length, mass or pressure enters the
  * controller, so these hold whatever unit set the params file's physical constants use.
  */
+
+#include <stdint.h>
 
 #ifdef __cplusplus
 extern "C" {
@@ -65,6 +79,8 @@ typedef double pam_ftc_real;
 
 #define PAM_FTC_N_P_HAT 3
 #define PAM_FTC_N_G_HAT 4
+#define PAM_FTC_N_K 7  /* constants derived from the gains, in pam_ftc_state.k */
+#define PAM_FTC_READY 0x50414D46u  /* pam_ftc_state.ready once valid gains are set */
 #define PAM_FTC_REGRESSOR "paper"
 #define PAM_FTC_DISCRETIZATION "euler"
 #define PAM_FTC_PRECISION "double"
@@ -86,10 +102,21 @@ typedef struct {
     pam_ftc_real ts;  /* [s] eq (21-22): sample period: the estimates advance by ts per call */
 } pam_ftc_gains;
 
-/** The controller's memory: the adaptive estimates, advanced by every pam_ftc_step(). */
+/** The controller's memory: the adaptive estimates, advanced by every pam_ftc_step(), and the
+ *  constants pam_ftc_set_gains() derived from the gains (read-only for the caller):
+ *      k[0] = lambda_s
+ *      k[1] = gamma0
+ *      k[2] = gamma1*ts
+ *      k[3] = 1 - gamma1*ts*h1
+ *      k[4] = gamma2*ts
+ *      k[5] = 1 - gamma2*ts*h2
+ *      k[6] = eps_v
+ */
 typedef struct {
     pam_ftc_real p_hat[3];  /* [V/(rad/s), V/rad, V (paper) or V*s^2/rad (reference)] eq (19, 21): estimate of p, the regressor weights of v_a = -p_hat^T phi */
     pam_ftc_real g_hat[4];  /* [V, V/rad, V/rad^2, 1] eq (20, 22): estimate of G = [lambda0, lambda1, lambda2, beta], the robust term's bound weights */
+    pam_ftc_real k[PAM_FTC_N_K];  /* set by pam_ftc_set_gains / pam_ftc_init */
+    uint32_t ready;               /* PAM_FTC_READY once valid gains are set */
 } pam_ftc_state;
 
 /** Measurements and reference of one sample. */
@@ -110,13 +137,15 @@ typedef struct {
 /** Fill *g with the params file's gains (paper.toml). Does nothing if g is NULL. */
 void pam_ftc_gains_default(pam_ftc_gains *g);
 
-/** Set the estimates to the params file's p_hat(0), G_hat(0). PAM_FTC_ERR_ARG if a pointer is
- *  NULL, PAM_FTC_ERR_GAINS (state untouched) if *g is invalid; else PAM_FTC_OK. */
+/** Validate *g and store its derived constants in st->k; the estimates are kept. PAM_FTC_ERR_ARG if a
+ *  pointer is NULL, PAM_FTC_ERR_GAINS (state untouched) if *g is invalid; else PAM_FTC_OK. */
+int pam_ftc_set_gains(pam_ftc_state *st, const pam_ftc_gains *g);
+
+/** pam_ftc_set_gains(), then the estimates := the params file's p_hat(0), G_hat(0) (only on PAM_FTC_OK). */
 int pam_ftc_init(pam_ftc_state *st, const pam_ftc_gains *g);
 
 /** One controller sample, as the contract above says. Returns PAM_FTC_OK or an error code. */
-int pam_ftc_step(pam_ftc_state *st, const pam_ftc_gains *g,
-                 const pam_ftc_input *in, pam_ftc_output *out);
+int pam_ftc_step(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *out);
 
 #ifdef __cplusplus
 }

@@ -1,7 +1,8 @@
 /* Campaign kernel: the closed loops of n scenarios over a block of samples, in C.
  *
  * Per sample k and scenario i: the generated pam_ftc_step (the firmware API, unchanged) computes v
- * from x(t_k) and the reference; v is held while `substeps` classical RK4 steps integrate the plant,
+ * from x(t_k) and the reference, with the gains set once per call by pam_ftc_set_gains and scenario
+ * i's estimates est[7*i .. 7*i + 6] (p_hat, then G_hat) copied in and out; v is held while `substeps` classical RK4 steps integrate the plant,
  * whose right-hand side pam_ftc_plant_x2dot is generated from the derivation's eq (7) by
  * codegen.emit.function_source (inputs x1, x2, u, a_sin, a_sgn; output x2_dot). The faults enter
  * through u = rho v + phi (eq 6), with rho and phi precomputed by Python at every stage time.
@@ -22,7 +23,7 @@ void pam_ftc_plant_x2dot(const double *in, double *out);
 #define ACC 8
 
 int pam_ftc_sim_block(size_t n, size_t samples, size_t substeps, double ts, size_t k0, size_t k_window,
-                      double v_max, double jump, const pam_ftc_gains *g, pam_ftc_state *st, double *x,
+                      double v_max, double jump, const pam_ftc_gains *g, double *est, double *x,
                       int *alive, double *acc, const double *ref, const double *rho, const double *phi,
                       const double *dist);
 
@@ -63,33 +64,51 @@ static double x2dot(double x1, double x2, double u, const double *d)
 /* ref: samples x 3 x n (yd, yd_dot, yd_ddot); rho, phi: samples x substeps x 3 x n (at t0, t0 + h/2,
  * t0 + h of each RK4 step); dist: n x 2 (a_sin, a_sgn); x: n x 2; v_max: the generated file's
  * PAM_FTC_V_MAX (HUGE_VAL when it does not saturate); jump: the chattering metric's jump, V.
- * Returns the number of live scenarios. */
+ * Returns the number of live scenarios, or -1 if pam_ftc_set_gains refuses *g. */
 int pam_ftc_sim_block(size_t n, size_t samples, size_t substeps, double ts, size_t k0, size_t k_window,
-                      double v_max, double jump, const pam_ftc_gains *g, pam_ftc_state *st, double *x,
+                      double v_max, double jump, const pam_ftc_gains *g, double *est, double *x,
                       int *alive, double *acc, const double *ref, const double *rho, const double *phi,
                       const double *dist)
 {
     const double h = ts / (double)substeps;
     size_t k, i, j;
     int live = 0;
+    pam_ftc_state st;
+    if (pam_ftc_set_gains(&st, g) != PAM_FTC_OK) {
+        return -1;
+    }
     for (k = 0; k < samples; ++k) {
         const double *rk = ref + k * 3 * n;
         for (i = 0; i < n; ++i) {
             pam_ftc_input in;
             pam_ftc_output out;
-            double *xi = x + 2 * i, *ai = acc + ACC * i;
+            double *xi = x + 2 * i, *ai = acc + ACC * i, *ei = est + 7 * i;
             double e1, x1, x2;
+            int rc;
             if (!alive[i]) {
                 continue;
+            }
+            for (j = 0; j < 3; ++j) {
+                st.p_hat[j] = ei[j];
+            }
+            for (j = 0; j < 4; ++j) {
+                st.g_hat[j] = ei[3 + j];
             }
             in.x1 = xi[0];
             in.x2 = xi[1];
             in.yd = rk[i];
             in.yd_dot = rk[n + i];
             in.yd_ddot = rk[2 * n + i];
-            if (pam_ftc_step(&st[i], g, &in, &out) != PAM_FTC_OK || !(fabs(xi[0]) < 1e3)) {
+            rc = pam_ftc_step(&st, &in, &out);
+            if (rc != PAM_FTC_OK || !(fabs(xi[0]) < 1e3)) {
                 alive[i] = 0;
                 continue;
+            }
+            for (j = 0; j < 3; ++j) {
+                ei[j] = st.p_hat[j];
+            }
+            for (j = 0; j < 4; ++j) {
+                ei[3 + j] = st.g_hat[j];
             }
             e1 = xi[0] - in.yd;
             if (fabs(out.v) > ai[3]) {

@@ -249,7 +249,7 @@ static int run_samples(const pam_ftc_gains *g, pam_ftc_state *st, long n, double
         in = smooth_input(t);
         in.x1 = (pam_ftc_real)((double)in.x1 + wobble * sin(5.0 * t));
         in.x2 = (pam_ftc_real)((double)in.x2 + wobble * 5.0 * cos(5.0 * t));
-        CHECK(pam_ftc_step(st, g, &in, &out) == PAM_FTC_OK);
+        CHECK(pam_ftc_step(st, &in, &out) == PAM_FTC_OK);
         CHECK(isfinite(out.v));
         CHECK(isfinite(out.s));
         CHECK(state_all_finite(st));
@@ -379,7 +379,7 @@ static int test_first_step_and_run(void)
     CHECK(pam_ftc_init(&st, &g) == PAM_FTC_OK);
     in = paper_first_input();
     fill_out_sentinel(&out);
-    CHECK(pam_ftc_step(&st, &g, &in, &out) == PAM_FTC_OK);
+    CHECK(pam_ftc_step(&st, &in, &out) == PAM_FTC_OK);
     CHECK(near_rel(out.s, (pam_ftc_real)4, rel));
     CHECK(state_all_finite(&st));
     if (is_saturated_build() && v_max() < 40.0) {
@@ -434,7 +434,6 @@ static int test_distinct_gains(void)
     g.eps_v = (pam_ftc_real)0.3;
     g.ts = (pam_ftc_real)0.002;
     CHECK(pam_ftc_init(&st, &g) == PAM_FTC_OK);
-    fill_state_sentinel(&st);
     st.p_hat[0] = (pam_ftc_real)-0.75;
     st.p_hat[1] = (pam_ftc_real)0.5;
     st.p_hat[2] = (pam_ftc_real)-0.25;
@@ -455,7 +454,7 @@ static int prepare(pam_ftc_gains *g, pam_ftc_state *st, pam_ftc_input *in)
     CHECK(pam_ftc_init(st, g) == PAM_FTC_OK);
     *in = paper_first_input();
     for (k = 0; k < 5; ++k) {
-        CHECK(pam_ftc_step(st, g, in, &out) == PAM_FTC_OK);
+        CHECK(pam_ftc_step(st, in, &out) == PAM_FTC_OK);
     }
     CHECK(state_all_finite(st));
     return 0;
@@ -472,63 +471,143 @@ static int test_step_null_args(void)
     fill_out_sentinel(&out_ref);
 
     fill_out_sentinel(&out);
-    CHECK(pam_ftc_step(NULL, &g, &in, &out) == PAM_FTC_ERR_ARG);
+    CHECK(pam_ftc_step(NULL, &in, &out) == PAM_FTC_ERR_ARG);
     CHECK(memcmp(&out, &out_ref, sizeof out) == 0);
 
-    fill_out_sentinel(&out);
-    CHECK(pam_ftc_step(&st, NULL, &in, &out) == PAM_FTC_ERR_ARG);
-    CHECK(memcmp(&out, &out_ref, sizeof out) == 0);
+    CHECK(pam_ftc_set_gains(&st, NULL) == PAM_FTC_ERR_ARG);
+    CHECK(pam_ftc_set_gains(NULL, &g) == PAM_FTC_ERR_ARG);
     CHECK(memcmp(&st, &ref, sizeof st) == 0);
 
     fill_out_sentinel(&out);
-    CHECK(pam_ftc_step(&st, &g, NULL, &out) == PAM_FTC_ERR_ARG);
+    CHECK(pam_ftc_step(&st, NULL, &out) == PAM_FTC_ERR_ARG);
     CHECK(memcmp(&out, &out_ref, sizeof out) == 0);
     CHECK(memcmp(&st, &ref, sizeof st) == 0);
 
-    CHECK(pam_ftc_step(&st, &g, &in, NULL) == PAM_FTC_ERR_ARG);
+    CHECK(pam_ftc_step(&st, &in, NULL) == PAM_FTC_ERR_ARG);
     CHECK(memcmp(&st, &ref, sizeof st) == 0);
 
-    /* A NULL pointer wins over every other error. */
+    /* A NULL pointer wins over every other error (here: a state that holds no gains). */
     {
-        pam_ftc_gains bad = g;
-        bad.gamma0 = (pam_ftc_real)NAN;
+        pam_ftc_state fresh;
+        memset(&fresh, 0, sizeof fresh);
         fill_out_sentinel(&out);
-        CHECK(pam_ftc_step(NULL, &bad, &in, &out) == PAM_FTC_ERR_ARG);
+        CHECK(pam_ftc_step(&fresh, &in, NULL) == PAM_FTC_ERR_ARG);
+        CHECK(pam_ftc_step(NULL, &in, &out) == PAM_FTC_ERR_ARG);
         CHECK(memcmp(&out, &out_ref, sizeof out) == 0);
     }
     return 0;
 }
 
+/* Bad gains: pam_ftc_set_gains refuses them and leaves the state (estimates, k, ready) as it was, so the
+ * controller goes on with the gains it had; a state that never got valid gains refuses every step. */
 static int test_step_bad_gains(void)
 {
     pam_ftc_gains g, bad;
-    pam_ftc_state st, ref;
+    pam_ftc_state st, ref, fresh, fresh_ref;
     pam_ftc_input in;
-    pam_ftc_output out;
+    pam_ftc_output out, out_ok;
     size_t i;
     int k;
     CHECK(prepare(&g, &st, &in) == 0);
     ref = st;
-    g_what = "step: gain i*10+k set to bad value k";
+    memset(&fresh, 0, sizeof fresh);
+    fresh_ref = fresh;
+    g_what = "set_gains: gain i*10+k set to bad value k";
     for (i = 0; i < N_GAINS; ++i) {
         for (k = 0; k < N_BAD_GAINS; ++k) {
             g_index = (int)i * 10 + k;
             bad = g;
             ((pam_ftc_real *)&bad)[i] = bad_gain(k);
+            CHECK(pam_ftc_set_gains(&st, &bad) == PAM_FTC_ERR_GAINS);
+            CHECK(memcmp(&st, &ref, sizeof st) == 0);
+            CHECK(pam_ftc_set_gains(&fresh, &bad) == PAM_FTC_ERR_GAINS);
+            CHECK(memcmp(&fresh, &fresh_ref, sizeof fresh) == 0);
             fill_out_sentinel(&out);
-            CHECK(pam_ftc_step(&st, &bad, &in, &out) == PAM_FTC_ERR_GAINS);
+            CHECK(pam_ftc_step(&fresh, &in, &out) == PAM_FTC_ERR_GAINS);
             CHECK(out.v == (pam_ftc_real)0);
             CHECK(out.s == (pam_ftc_real)0);
-            CHECK(memcmp(&st, &ref, sizeof st) == 0);
+            CHECK(memcmp(&fresh, &fresh_ref, sizeof fresh) == 0);
         }
     }
-    /* Bad gains are reported before a bad input. */
-    bad = g;
-    bad.ts = (pam_ftc_real)-1;
+    g_what = "";
+    g_index = -1;
+    /* The refused gains changed nothing: the next step is the one the valid gains give. */
+    {
+        pam_ftc_state twin = ref;
+        pam_ftc_output out_twin;
+        CHECK(pam_ftc_step(&st, &in, &out_ok) == PAM_FTC_OK);
+        CHECK(pam_ftc_step(&twin, &in, &out_twin) == PAM_FTC_OK);
+        CHECK(memcmp(&st, &twin, sizeof st) == 0);
+        CHECK(memcmp(&out_ok, &out_twin, sizeof out_ok) == 0);
+    }
+    /* No valid gains is reported before a bad input. */
     in.x1 = (pam_ftc_real)NAN;
     fill_out_sentinel(&out);
-    CHECK(pam_ftc_step(&st, &bad, &in, &out) == PAM_FTC_ERR_GAINS);
-    CHECK(memcmp(&st, &ref, sizeof st) == 0);
+    CHECK(pam_ftc_step(&fresh, &in, &out) == PAM_FTC_ERR_GAINS);
+    CHECK(memcmp(&fresh, &fresh_ref, sizeof fresh) == 0);
+    return 0;
+}
+
+/* pam_ftc_set_gains keeps the estimates bit for bit, and a step after it equals a step from a state
+ * initialised with those gains and given the same estimates. */
+static int test_set_gains(void)
+{
+    pam_ftc_gains g, g2;
+    pam_ftc_state st, other;
+    pam_ftc_input in;
+    pam_ftc_output out, out2;
+    CHECK(prepare(&g, &st, &in) == 0);
+    g2 = g;
+    g2.gamma0 = (pam_ftc_real)((double)g.gamma0 * 1.5);
+    g2.eps_v = (pam_ftc_real)((double)g.eps_v * 0.5);
+    other = st;
+    CHECK(pam_ftc_set_gains(&st, &g2) == PAM_FTC_OK);
+    CHECK(memcmp(st.p_hat, other.p_hat, sizeof st.p_hat) == 0);
+    CHECK(memcmp(st.g_hat, other.g_hat, sizeof st.g_hat) == 0);
+    CHECK(st.ready == PAM_FTC_READY);
+    CHECK(pam_ftc_init(&other, &g2) == PAM_FTC_OK);
+    memcpy(other.p_hat, st.p_hat, sizeof st.p_hat);
+    memcpy(other.g_hat, st.g_hat, sizeof st.g_hat);
+    CHECK(memcmp(st.k, other.k, sizeof st.k) == 0 && other.ready == st.ready);
+    CHECK(pam_ftc_step(&st, &in, &out) == PAM_FTC_OK);
+    CHECK(pam_ftc_step(&other, &in, &out2) == PAM_FTC_OK);
+    CHECK(memcmp(&out, &out2, sizeof out) == 0);
+    return 0;
+}
+
+/* The step's test does not trust k[]: whatever a coefficient holds, a step is either OK with finite
+ * outputs and estimates, or an error with the state untouched and v = s = 0. */
+static int test_corrupted_coefficients(void)
+{
+    pam_ftc_gains g;
+    pam_ftc_state st, bad, bad_ref;
+    pam_ftc_input in;
+    pam_ftc_output out;
+    int j, k;
+    const double values[] = {0.0, -0.0, -1.0, 1e-30, 1e30, 1e300};
+    CHECK(prepare(&g, &st, &in) == 0);
+    g_what = "step: k[j] set to value k (NaN, inf, -inf, then the table)";
+    for (j = 0; j < PAM_FTC_N_K; ++j) {
+        for (k = 0; k < N_NONFINITE + (int)(sizeof values / sizeof values[0]); ++k) {
+            int rc;
+            g_index = j * 10 + k;
+            bad = st;
+            bad.k[j] = (k < N_NONFINITE) ? nonfinite(k) : (pam_ftc_real)values[k - N_NONFINITE];
+            bad_ref = bad;
+            fill_out_sentinel(&out);
+            rc = pam_ftc_step(&bad, &in, &out);
+            if (rc == PAM_FTC_OK) {
+                CHECK(isfinite(out.v) && isfinite(out.s));
+                CHECK(state_all_finite(&bad));
+            } else {
+                CHECK(rc == PAM_FTC_ERR_RANGE);
+                CHECK(out.v == (pam_ftc_real)0 && out.s == (pam_ftc_real)0);
+                CHECK(memcmp(&bad, &bad_ref, sizeof bad) == 0);
+            }
+        }
+    }
+    g_what = "";
+    g_index = -1;
     return 0;
 }
 
@@ -550,7 +629,7 @@ static int test_step_bad_input(void)
             bad = in;
             ((pam_ftc_real *)&bad)[i] = nonfinite(k);
             fill_out_sentinel(&out);
-            CHECK(pam_ftc_step(&st, &g, &bad, &out) == PAM_FTC_ERR_INPUT);
+            CHECK(pam_ftc_step(&st, &bad, &out) == PAM_FTC_ERR_INPUT);
             CHECK(out.v == (pam_ftc_real)0);
             CHECK(out.s == (pam_ftc_real)0);
             CHECK(memcmp(&st, &ref, sizeof st) == 0);
@@ -567,7 +646,7 @@ static int test_step_bad_input(void)
         bad = in;
         bad.x2 = (pam_ftc_real)INFINITY;
         fill_out_sentinel(&out);
-        CHECK(pam_ftc_step(&corrupt, &g, &bad, &out) == PAM_FTC_ERR_INPUT);
+        CHECK(pam_ftc_step(&corrupt, &bad, &out) == PAM_FTC_ERR_INPUT);
         CHECK(memcmp(&corrupt, &corrupt_ref, sizeof corrupt) == 0);
     }
     return 0;
@@ -594,7 +673,7 @@ static int test_step_bad_state(void)
             }
             bad_ref = bad;
             fill_out_sentinel(&out);
-            CHECK(pam_ftc_step(&bad, &g, &in, &out) == PAM_FTC_ERR_STATE);
+            CHECK(pam_ftc_step(&bad, &in, &out) == PAM_FTC_ERR_STATE);
             CHECK(out.v == (pam_ftc_real)0);
             CHECK(out.s == (pam_ftc_real)0);
             CHECK(memcmp(&bad, &bad_ref, sizeof bad) == 0);
@@ -620,7 +699,7 @@ static int test_step_range(void)
     big = in;
     big.x1 = huge;
     fill_out_sentinel(&out);
-    CHECK(pam_ftc_step(&st, &g, &big, &out) == PAM_FTC_ERR_RANGE);
+    CHECK(pam_ftc_step(&st, &big, &out) == PAM_FTC_ERR_RANGE);
     CHECK(out.v == (pam_ftc_real)0);
     CHECK(out.s == (pam_ftc_real)0);
     CHECK(memcmp(&st, &ref, sizeof st) == 0);
@@ -628,13 +707,13 @@ static int test_step_range(void)
     big = in;
     big.x2 = -huge;
     fill_out_sentinel(&out);
-    CHECK(pam_ftc_step(&st, &g, &big, &out) == PAM_FTC_ERR_RANGE);
+    CHECK(pam_ftc_step(&st, &big, &out) == PAM_FTC_ERR_RANGE);
     CHECK(out.v == (pam_ftc_real)0);
     CHECK(out.s == (pam_ftc_real)0);
     CHECK(memcmp(&st, &ref, sizeof st) == 0);
 
     /* After the refused samples the controller still works from the same state. */
-    CHECK(pam_ftc_step(&st, &g, &in, &out) == PAM_FTC_OK);
+    CHECK(pam_ftc_step(&st, &in, &out) == PAM_FTC_OK);
     CHECK(isfinite(out.v));
     CHECK(state_all_finite(&st));
     return 0;
@@ -648,6 +727,8 @@ int main(void)
     RUN(test_distinct_gains);
     RUN(test_step_null_args);
     RUN(test_step_bad_gains);
+    RUN(test_set_gains);
+    RUN(test_corrupted_coefficients);
     RUN(test_step_bad_input);
     RUN(test_step_bad_state);
     RUN(test_step_range);
