@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """Write the committed libFuzzer seed corpus fuzz/corpus/{double,single}/ (run by hand, rarely).
 
-Each seed is one record of the harness fuzz/pam_ftc_fuzz.c: the pam_ftc_real members of
-pam_ftc_gains | pam_ftc_state | pam_ftc_input in codegen/layout.py's order, native byte order
-(8 bytes each for the double build, 4 for the single build). The seeds are the paper's
+Each seed is one record of the harness fuzz/pam_ftc_fuzz.c: the pam_ftc_real values of
+pam_ftc_gains | the estimates p_hat, g_hat | pam_ftc_input in codegen/layout.py's order (GAINS,
+STATE, INPUT; the C state's k[] and ready are not in the record: the harness gets them from
+pam_ftc_set_gains), native byte order (8 bytes each for the double build, 4 for the single build). The seeds are the paper's
 operating point (t = 0 and two points along the software-in-the-loop run, with non-zero
 estimates), all zeros, a truncated record (zero-filled by the harness), values that overflow
 (ERR_RANGE), one non-finite member per group (ERR_GAINS / ERR_INPUT / ERR_STATE), gains that

@@ -7,30 +7,46 @@
  * Any variant's tree works (robust "paper" | "sampled", saturate or not): the record layout is the
  * same, and the valve-limit check below is compiled in when the header defines PAM_FTC_V_MAX.
  *
- * Input: the bytes are read, in native byte order, as the pam_ftc_real members of
- *     pam_ftc_gains | pam_ftc_state | pam_ftc_input          (8 + 7 + 5 reals, no padding)
+ * Input: the bytes are read, in native byte order, as the pam_ftc_real values of
+ *     pam_ftc_gains | p_hat[PAM_FTC_N_P_HAT] g_hat[PAM_FTC_N_G_HAT] | pam_ftc_input   (8 + 7 + 5 reals)
  * i.e. 160 bytes for the double build, 80 for the float build. A shorter input is zero-filled,
- * bytes past the end are ignored. Nothing else is assumed about the layout: the members are
- * handled as flat arrays of pam_ftc_real, so a new member only changes the record size.
+ * bytes past the end are ignored. The gains and the input are handled as flat arrays of
+ * pam_ftc_real (a new member only changes the record size); pam_ftc_state is not flat (it also
+ * holds k[] and `ready`, which only pam_ftc_set_gains writes), so the record carries its
+ * estimates only and the harness writes them into st->p_hat / st->g_hat.
  *
- * Oracle (every violation is __builtin_trap(), which libFuzzer reports as a crash). For the
- * decoded (g, st, in):
- *   - pam_ftc_step returns a code in PAM_FTC_OK..PAM_FTC_ERR_RANGE;
- *   - the code is the first applicable one of the header's checking order: ERR_GAINS iff a gain
- *     is non-finite or not > 0; else ERR_INPUT iff an input is non-finite; else ERR_STATE iff
- *     an estimate is non-finite; else OK or ERR_RANGE. (In particular: all finite and gains > 0
- *     never gives ERR_GAINS/ERR_INPUT/ERR_STATE.)
+ * What one record is turned into (the header's way of stepping from an arbitrary pair of gains
+ * and estimates): a fresh state (all zero bytes, and again all 0xA5 bytes), pam_ftc_set_gains(g),
+ * the record's estimates written, pam_ftc_step(in).
+ *
+ * Oracle (every violation is __builtin_trap(), which libFuzzer reports as a crash):
+ *   - pam_ftc_set_gains / pam_ftc_init: a NULL argument -> ERR_ARG with *st unchanged; gains
+ *     non-finite or not > 0 -> ERR_GAINS with *st byte-identical (estimates, k[] and ready, also
+ *     on a state that held valid gains before); valid gains -> OK, ready = PAM_FTC_READY, k[]
+ *     a function of g alone (bit-identical whatever the state held), and set_gains keeps the
+ *     estimates bit for bit; init gives the same k[] and finite estimates;
+ *   - a step on a state never given valid gains (fresh, after a failed set_gains or init, or
+ *     with a `ready` word taken from the record that is not PAM_FTC_READY) -> ERR_GAINS,
+ *     out->v = out->s = 0, *st byte-identical;
+ *   - a step on a state with valid gains: the code is in PAM_FTC_OK..PAM_FTC_ERR_RANGE, never
+ *     ERR_ARG or ERR_GAINS; ERR_INPUT iff an input is non-finite; else ERR_STATE iff an estimate
+ *     is non-finite; else OK or ERR_RANGE;
  *   - OK: out->v, out->s and every next estimate are finite; and for a saturated build (its
  *     header defines PAM_FTC_V_MAX: [actuator] saturate = true) -PAM_FTC_V_MAX <= out->v <=
  *     PAM_FTC_V_MAX, in the build's precision;
  *   - not OK: *st is bit-for-bit unchanged; and, but for ERR_ARG, out->v == out->s == 0;
- *   - each NULL argument gives ERR_ARG and writes neither *st nor *out;
+ *   - no step writes k[] or ready; the const arguments are not written;
+ *   - each NULL argument of the step gives ERR_ARG and writes neither *st nor *out (also
+ *     before ERR_GAINS: a NULL beats a state without gains);
  *   - the step is a pure function of its arguments (a second call on a copy is bit-identical);
- *   - an OK step's next state, stepped again with the same g and in, is not ERR_STATE
+ *   - an OK step's next state, stepped again with the same input, is not ERR_STATE
  *     (the estimates never become non-finite);
- *   - pam_ftc_init: NULL -> ERR_ARG; invalid g -> ERR_GAINS with *st unchanged; valid g -> OK
- *     with a finite state, from which pam_ftc_step with finite inputs is not ERR_STATE;
+ *   - the step does not trust k[]: with ready valid and k[] overwritten by the record's first
+ *     PAM_FTC_N_K reals (the gains block, taken as raw values), every property of the two
+ *     previous groups still holds (in particular no OK with a non-finite output or estimate);
  *   - pam_ftc_gains_default fills finite gains > 0 that pam_ftc_init accepts, and ignores NULL.
+ *
+ * Every call into the generated API is in the section "The API under test" below.
  */
 #include "pam_ftc.h"
 
@@ -40,16 +56,17 @@
 #include <string.h>
 
 #define N_GAINS (sizeof(pam_ftc_gains) / sizeof(pam_ftc_real))
-#define N_STATE (sizeof(pam_ftc_state) / sizeof(pam_ftc_real))
+#define N_EST (PAM_FTC_N_P_HAT + PAM_FTC_N_G_HAT)
 #define N_INPUT (sizeof(pam_ftc_input) / sizeof(pam_ftc_real))
 #define N_OUTPUT (sizeof(pam_ftc_output) / sizeof(pam_ftc_real))
-#define N_RECORD (N_GAINS + N_STATE + N_INPUT)
+#define N_RECORD (N_GAINS + N_EST + N_INPUT)
 
-/* Every struct must be a plain array of pam_ftc_real for the flat handling above. */
+/* The gains, input and output must be plain arrays of pam_ftc_real for the flat handling above,
+ * and k[] is overwritten from the gains block. */
 typedef char assert_gains_flat[(sizeof(pam_ftc_gains) % sizeof(pam_ftc_real)) == 0 ? 1 : -1];
-typedef char assert_state_flat[(sizeof(pam_ftc_state) % sizeof(pam_ftc_real)) == 0 ? 1 : -1];
 typedef char assert_input_flat[(sizeof(pam_ftc_input) % sizeof(pam_ftc_real)) == 0 ? 1 : -1];
 typedef char assert_output_flat[(sizeof(pam_ftc_output) % sizeof(pam_ftc_real)) == 0 ? 1 : -1];
+typedef char assert_k_from_gains[(PAM_FTC_N_K <= N_GAINS) ? 1 : -1];
 
 #define REQUIRE(cond)            \
     do {                         \
@@ -57,6 +74,42 @@ typedef char assert_output_flat[(sizeof(pam_ftc_output) % sizeof(pam_ftc_real)) 
             __builtin_trap();    \
         }                        \
     } while (0)
+
+/* One decoded fuzz record. */
+typedef struct {
+    pam_ftc_gains g;
+    pam_ftc_real est[N_EST];   /* p_hat then g_hat */
+    pam_ftc_input in;
+    pam_ftc_real raw[N_RECORD]; /* the record's reals as read (k[] overwrites come from here) */
+} record;
+
+/* ------------------------------------------------------------------------------------------ */
+/* The API under test: every call into the generated code is here.                             */
+/* ------------------------------------------------------------------------------------------ */
+
+static int api_set_gains(pam_ftc_state *st, const pam_ftc_gains *g)
+{
+    return pam_ftc_set_gains(st, g);
+}
+
+static int api_init(pam_ftc_state *st, const pam_ftc_gains *g)
+{
+    return pam_ftc_init(st, g);
+}
+
+static int api_step(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *out)
+{
+    return pam_ftc_step(st, in, out);
+}
+
+static void api_gains_default(pam_ftc_gains *g)
+{
+    pam_ftc_gains_default(g);
+}
+
+/* ------------------------------------------------------------------------------------------ */
+/* Predicates                                                                                  */
+/* ------------------------------------------------------------------------------------------ */
 
 static int all_finite(const void *p, size_t n)
 {
@@ -84,6 +137,30 @@ static int gains_ok(const pam_ftc_gains *g)
     return 1;
 }
 
+static int estimates_finite(const pam_ftc_state *st)
+{
+    return all_finite(st->p_hat, PAM_FTC_N_P_HAT) && all_finite(st->g_hat, PAM_FTC_N_G_HAT);
+}
+
+/* The estimates of a and b have the same bits. */
+static int same_estimates(const pam_ftc_state *a, const pam_ftc_state *b)
+{
+    return memcmp(a->p_hat, b->p_hat, sizeof a->p_hat) == 0
+        && memcmp(a->g_hat, b->g_hat, sizeof a->g_hat) == 0;
+}
+
+/* k[] and ready of a and b have the same bits (what only set_gains / init may write). */
+static int same_gains_part(const pam_ftc_state *a, const pam_ftc_state *b)
+{
+    return memcmp(a->k, b->k, sizeof a->k) == 0 && a->ready == b->ready;
+}
+
+static void write_estimates(pam_ftc_state *st, const pam_ftc_real est[N_EST])
+{
+    memcpy(st->p_hat, est, sizeof st->p_hat);
+    memcpy(st->g_hat, est + PAM_FTC_N_P_HAT, sizeof st->g_hat);
+}
+
 /* The command is within the valve limit (saturated builds; always true otherwise). */
 static int v_within_limit(const pam_ftc_output *o)
 {
@@ -109,16 +186,13 @@ static int out_zero(const pam_ftc_output *o)
     return 1;
 }
 
-/* The code the header's checking order demands, or -1 for "OK or ERR_RANGE". */
-static int expected_code(const pam_ftc_gains *g, const pam_ftc_state *st, const pam_ftc_input *in)
+/* The code the header's checking order demands of a state holding gains, or -1 for "OK or ERR_RANGE". */
+static int expected_code(const pam_ftc_state *st, const pam_ftc_input *in)
 {
-    if (!gains_ok(g)) {
-        return PAM_FTC_ERR_GAINS;
-    }
     if (!all_finite(in, N_INPUT)) {
         return PAM_FTC_ERR_INPUT;
     }
-    if (!all_finite(st, N_STATE)) {
+    if (!estimates_finite(st)) {
         return PAM_FTC_ERR_STATE;
     }
     return -1;
@@ -130,28 +204,30 @@ static void poison(void *p, size_t n)
     memset(p, 0xA5, n);
 }
 
-/* One checked pam_ftc_step on (g, *st, in); *st is advanced as the call does. Returns rc. */
-static int checked_step(pam_ftc_state *st, const pam_ftc_gains *g, const pam_ftc_input *in,
-                        pam_ftc_output *out)
+/* ------------------------------------------------------------------------------------------ */
+/* Checked calls                                                                               */
+/* ------------------------------------------------------------------------------------------ */
+
+/* One checked pam_ftc_step on a state whose `ready` is PAM_FTC_READY; *st is advanced as the
+ * call does. Returns rc. */
+static int checked_step(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *out)
 {
     pam_ftc_state before, st2;
     pam_ftc_output out2;
-    pam_ftc_gains g_copy;
     pam_ftc_input in_copy;
     int want, rc, rc2;
 
     memcpy(&before, st, sizeof before);
-    memcpy(&g_copy, g, sizeof g_copy);
     memcpy(&in_copy, in, sizeof in_copy);
-    want = expected_code(g, st, in);
+    want = expected_code(st, in);
 
     poison(out, sizeof *out);
-    rc = pam_ftc_step(st, g, in, out);
+    rc = api_step(st, in, out);
     REQUIRE(rc >= PAM_FTC_OK && rc <= PAM_FTC_ERR_RANGE);
-    REQUIRE(rc != PAM_FTC_ERR_ARG); /* no pointer was NULL */
-    /* the const inputs are not written */
-    REQUIRE(memcmp(&g_copy, g, sizeof g_copy) == 0);
-    REQUIRE(memcmp(&in_copy, in, sizeof in_copy) == 0);
+    REQUIRE(rc != PAM_FTC_ERR_ARG);   /* no pointer was NULL */
+    REQUIRE(rc != PAM_FTC_ERR_GAINS); /* the state holds gains */
+    REQUIRE(memcmp(&in_copy, in, sizeof in_copy) == 0); /* the const input is not written */
+    REQUIRE(same_gains_part(&before, st));              /* the step never writes k[] or ready */
     if (want >= 0) {
         REQUIRE(rc == want);
     } else {
@@ -159,7 +235,7 @@ static int checked_step(pam_ftc_state *st, const pam_ftc_gains *g, const pam_ftc
     }
     if (rc == PAM_FTC_OK) {
         REQUIRE(all_finite(out, N_OUTPUT));
-        REQUIRE(all_finite(st, N_STATE));
+        REQUIRE(estimates_finite(st));
         REQUIRE(v_within_limit(out));
     } else {
         REQUIRE(memcmp(&before, st, sizeof before) == 0);
@@ -169,13 +245,58 @@ static int checked_step(pam_ftc_state *st, const pam_ftc_gains *g, const pam_ftc
     /* pure function of the arguments: the same call again, on a copy, is bit-identical */
     memcpy(&st2, &before, sizeof st2);
     poison(&out2, sizeof out2);
-    rc2 = pam_ftc_step(&st2, g, in, &out2);
+    rc2 = api_step(&st2, in, &out2);
     REQUIRE(rc2 == rc);
     REQUIRE(memcmp(&st2, st, sizeof st2) == 0);
     REQUIRE(memcmp(&out2, out, sizeof out2) == 0);
     return rc;
 }
 
+/* checked_step, and after an OK step a second one from the committed estimates: never ERR_STATE. */
+static void checked_steps(pam_ftc_state *st, const pam_ftc_input *in)
+{
+    pam_ftc_output out;
+    if (checked_step(st, in, &out) == PAM_FTC_OK) {
+        const int rc = checked_step(st, in, &out);
+        REQUIRE(rc == PAM_FTC_OK || rc == PAM_FTC_ERR_RANGE);
+    }
+}
+
+/* A step on a state that holds no valid gains: ERR_GAINS, v = s = 0, *st untouched. */
+static void check_step_without_gains(pam_ftc_state *st, const pam_ftc_input *in)
+{
+    pam_ftc_state before;
+    pam_ftc_output out;
+    REQUIRE(st->ready != PAM_FTC_READY);
+    memcpy(&before, st, sizeof before);
+    poison(&out, sizeof out);
+    REQUIRE(api_step(st, in, &out) == PAM_FTC_ERR_GAINS);
+    REQUIRE(out_zero(&out));
+    REQUIRE(memcmp(&before, st, sizeof before) == 0);
+}
+
+/* pam_ftc_set_gains(g) on *st, checked against the contract; returns rc. */
+static int checked_set_gains(pam_ftc_state *st, const pam_ftc_gains *g)
+{
+    pam_ftc_state before;
+    pam_ftc_gains g_copy;
+    int rc;
+    memcpy(&before, st, sizeof before);
+    memcpy(&g_copy, g, sizeof g_copy);
+    rc = api_set_gains(st, g);
+    REQUIRE(memcmp(&g_copy, g, sizeof g_copy) == 0); /* the const gains are not written */
+    if (gains_ok(g)) {
+        REQUIRE(rc == PAM_FTC_OK);
+        REQUIRE(st->ready == PAM_FTC_READY);
+        REQUIRE(same_estimates(&before, st)); /* set_gains keeps the estimates bit for bit */
+    } else {
+        REQUIRE(rc == PAM_FTC_ERR_GAINS);
+        REQUIRE(memcmp(&before, st, sizeof before) == 0);
+    }
+    return rc;
+}
+
+/* Every NULL argument gives ERR_ARG and writes nothing, on st (with or without gains). */
 static void check_null_arguments(pam_ftc_state *st, const pam_ftc_gains *g, const pam_ftc_input *in)
 {
     pam_ftc_state before;
@@ -184,80 +305,152 @@ static void check_null_arguments(pam_ftc_state *st, const pam_ftc_gains *g, cons
     poison(&out, sizeof out);
     memcpy(&out_before, &out, sizeof out);
 
-    REQUIRE(pam_ftc_step(NULL, g, in, &out) == PAM_FTC_ERR_ARG);
-    REQUIRE(pam_ftc_step(st, NULL, in, &out) == PAM_FTC_ERR_ARG);
-    REQUIRE(pam_ftc_step(st, g, NULL, &out) == PAM_FTC_ERR_ARG);
-    REQUIRE(pam_ftc_step(st, g, in, NULL) == PAM_FTC_ERR_ARG);
-    REQUIRE(pam_ftc_step(NULL, NULL, NULL, NULL) == PAM_FTC_ERR_ARG);
+    REQUIRE(api_step(NULL, in, &out) == PAM_FTC_ERR_ARG);
+    REQUIRE(api_step(st, NULL, &out) == PAM_FTC_ERR_ARG);
+    REQUIRE(api_step(st, in, NULL) == PAM_FTC_ERR_ARG);
+    REQUIRE(api_step(NULL, NULL, NULL) == PAM_FTC_ERR_ARG);
     REQUIRE(memcmp(&out_before, &out, sizeof out) == 0); /* ERR_ARG writes nothing */
-    REQUIRE(memcmp(&before, st, sizeof before) == 0);
 
-    REQUIRE(pam_ftc_init(NULL, g) == PAM_FTC_ERR_ARG);
-    REQUIRE(pam_ftc_init(st, NULL) == PAM_FTC_ERR_ARG);
-    REQUIRE(pam_ftc_init(NULL, NULL) == PAM_FTC_ERR_ARG);
+    REQUIRE(api_set_gains(NULL, g) == PAM_FTC_ERR_ARG);
+    REQUIRE(api_set_gains(st, NULL) == PAM_FTC_ERR_ARG);
+    REQUIRE(api_set_gains(NULL, NULL) == PAM_FTC_ERR_ARG);
+    REQUIRE(api_init(NULL, g) == PAM_FTC_ERR_ARG);
+    REQUIRE(api_init(st, NULL) == PAM_FTC_ERR_ARG);
+    REQUIRE(api_init(NULL, NULL) == PAM_FTC_ERR_ARG);
     REQUIRE(memcmp(&before, st, sizeof before) == 0);
 }
 
-static void check_init(const pam_ftc_state *fuzz_state, const pam_ftc_gains *g, const pam_ftc_input *in)
+/* ------------------------------------------------------------------------------------------ */
+/* The properties, per record                                                                  */
+/* ------------------------------------------------------------------------------------------ */
+
+/* set_gains(g) on a fresh state filled with `fill`, the record's estimates, step. Returns the
+ * state right after set_gains in *after (for comparing k[] across fills). */
+static void check_fresh_state(const record *r, int fill, pam_ftc_state *after)
+{
+    pam_ftc_state st;
+    memset(&st, fill, sizeof st);
+    check_null_arguments(&st, &r->g, &r->in);
+    if (checked_set_gains(&st, &r->g) == PAM_FTC_OK) {
+        memcpy(after, &st, sizeof st);
+        write_estimates(&st, r->est);
+        check_null_arguments(&st, &r->g, &r->in);
+        checked_steps(&st, &r->in);
+    } else {
+        memcpy(after, &st, sizeof st);
+        write_estimates(&st, r->est);
+        check_step_without_gains(&st, &r->in);
+    }
+}
+
+/* States that never received valid gains: a failed init, and k[] / ready from the record. */
+static void check_states_without_gains(const record *r)
 {
     pam_ftc_state st, before;
-    pam_ftc_output out;
+    uint32_t ready;
+
+    memset(&st, 0, sizeof st);
+    if (!gains_ok(&r->g)) {
+        memcpy(&before, &st, sizeof st);
+        REQUIRE(api_init(&st, &r->g) == PAM_FTC_ERR_GAINS);
+        REQUIRE(memcmp(&before, &st, sizeof st) == 0);
+        write_estimates(&st, r->est);
+        check_step_without_gains(&st, &r->in);
+    }
+
+    /* every word from the record: estimates, k[] = its first reals, ready = its first 4 bytes */
+    memcpy(st.k, r->raw, sizeof st.k);
+    memcpy(&ready, r->raw, sizeof ready);
+    st.ready = ready;
+    write_estimates(&st, r->est);
+    if (st.ready != PAM_FTC_READY) {
+        check_step_without_gains(&st, &r->in);
+    } else {
+        checked_steps(&st, &r->in); /* the fuzzer found the pattern: the k[] test below applies */
+    }
+}
+
+/* The step does not trust k[]: valid gains set, then k[] overwritten with the record's reals. */
+static void check_untrusted_k(const record *r)
+{
+    pam_ftc_state st;
+    pam_ftc_gains d;
+    poison(&st, sizeof st);
+    api_gains_default(&d);
+    REQUIRE(api_init(&st, &d) == PAM_FTC_OK);
+    memcpy(st.k, r->raw, sizeof st.k);
+    write_estimates(&st, r->est);
+    checked_steps(&st, &r->in);
+}
+
+/* init: same k[] as set_gains, finite estimates; a change of gains at run time keeps the estimates;
+ * invalid gains leave a running controller's state byte-identical. */
+static void check_init_and_gain_change(const record *r, const pam_ftc_state *k_ref)
+{
+    pam_ftc_state st, before;
     pam_ftc_gains d;
     int rc;
 
-    memcpy(&st, fuzz_state, sizeof st);
-    memcpy(&before, fuzz_state, sizeof before);
-    rc = pam_ftc_init(&st, g);
-    if (gains_ok(g)) {
+    poison(&st, sizeof st);
+    memcpy(&before, &st, sizeof st);
+    rc = api_init(&st, &r->g);
+    if (gains_ok(&r->g)) {
         REQUIRE(rc == PAM_FTC_OK);
-        REQUIRE(all_finite(&st, N_STATE));
-        if (all_finite(in, N_INPUT)) {
-            rc = checked_step(&st, g, in, &out);
-            REQUIRE(rc == PAM_FTC_OK || rc == PAM_FTC_ERR_RANGE);
-        }
+        REQUIRE(st.ready == PAM_FTC_READY);
+        REQUIRE(memcmp(st.k, k_ref->k, sizeof st.k) == 0);
+        REQUIRE(estimates_finite(&st));
+        checked_steps(&st, &r->in);
     } else {
         REQUIRE(rc == PAM_FTC_ERR_GAINS);
         REQUIRE(memcmp(&before, &st, sizeof st) == 0);
     }
 
-    /* the defaults are valid gains and init accepts them */
+    /* a running controller (default gains, the record's estimates) is given the record's gains */
     poison(&d, sizeof d);
-    pam_ftc_gains_default(&d);
+    api_gains_default(&d);
     REQUIRE(gains_ok(&d));
-    memcpy(&st, fuzz_state, sizeof st);
-    REQUIRE(pam_ftc_init(&st, &d) == PAM_FTC_OK);
-    REQUIRE(all_finite(&st, N_STATE));
-    pam_ftc_gains_default(NULL); /* must not crash */
+    poison(&st, sizeof st);
+    REQUIRE(api_init(&st, &d) == PAM_FTC_OK);
+    REQUIRE(st.ready == PAM_FTC_READY && estimates_finite(&st));
+    write_estimates(&st, r->est);
+    checked_steps(&st, &r->in);  /* may advance the estimates; set_gains must keep what is there */
+    if (checked_set_gains(&st, &r->g) == PAM_FTC_OK) {
+        REQUIRE(memcmp(st.k, k_ref->k, sizeof st.k) == 0);
+    }
+    checked_steps(&st, &r->in);  /* with the new gains, or the old ones if they were refused */
+    api_gains_default(NULL);     /* must not crash */
+}
+
+static void decode(const uint8_t *data, size_t size, record *r)
+{
+    unsigned char bytes[N_RECORD * sizeof(pam_ftc_real)];
+    size_t off = 0;
+    memset(bytes, 0, sizeof bytes);
+    memcpy(bytes, data, size < sizeof bytes ? size : sizeof bytes);
+    memcpy(r->raw, bytes, sizeof r->raw);
+    memcpy(&r->g, bytes + off, sizeof r->g);
+    off += sizeof r->g;
+    memcpy(r->est, bytes + off, sizeof r->est);
+    off += sizeof r->est;
+    memcpy(&r->in, bytes + off, sizeof r->in);
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    unsigned char record[N_RECORD * sizeof(pam_ftc_real)];
-    pam_ftc_gains g;
-    pam_ftc_state st;
-    pam_ftc_input in;
-    pam_ftc_output out;
-    size_t off = 0;
-    int rc;
+    record r;
+    pam_ftc_state after_zero, after_poison;
 
-    memset(record, 0, sizeof record);
-    memcpy(record, data, size < sizeof record ? size : sizeof record);
-    memcpy(&g, record + off, sizeof g);
-    off += sizeof g;
-    memcpy(&st, record + off, sizeof st);
-    off += sizeof st;
-    memcpy(&in, record + off, sizeof in);
-
-    check_null_arguments(&st, &g, &in);
-    check_init(&st, &g, &in);
-
-    rc = checked_step(&st, &g, &in, &out);
-    if (rc == PAM_FTC_OK) {
-        /* the committed estimates are finite, so a second sample is never ERR_STATE */
-        rc = checked_step(&st, &g, &in, &out);
-        REQUIRE(rc == PAM_FTC_OK || rc == PAM_FTC_ERR_RANGE);
+    decode(data, size, &r);
+    check_fresh_state(&r, 0x00, &after_zero);
+    check_fresh_state(&r, 0xA5, &after_poison);
+    if (gains_ok(&r.g)) {
+        /* k[] is a function of the gains alone */
+        REQUIRE(memcmp(after_zero.k, after_poison.k, sizeof after_zero.k) == 0);
     }
+    check_states_without_gains(&r);
+    check_untrusted_k(&r);
+    check_init_and_gain_change(&r, &after_zero);
     return 0;
 }

@@ -41,8 +41,10 @@ PROBE = r"""
 #include "pam_ftc.h"
 int main(void)
 {
+    /* the harness's record: gains | estimates | input (pam_ftc_state also holds k[] and ready) */
     printf("%d %d\n", (int)sizeof(pam_ftc_real),
-           (int)(sizeof(pam_ftc_gains) + sizeof(pam_ftc_state) + sizeof(pam_ftc_input)));
+           (int)(sizeof(pam_ftc_gains) + (PAM_FTC_N_P_HAT + PAM_FTC_N_G_HAT) * sizeof(pam_ftc_real)
+                 + sizeof(pam_ftc_input)));
     return 0;
 }
 """
@@ -77,7 +79,7 @@ def run_checked(cmd: list[str], what: str) -> subprocess.CompletedProcess:
 
 
 def record_size(cc: str, src: Path, out_dir: Path) -> int:
-    """sizeof the fuzz record (gains + state + input) of this build, asked from the compiler."""
+    """Bytes of one fuzz record (gains + estimates + input) of this build, asked from the compiler."""
     with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
         c, exe = Path(tmp) / "probe.c", Path(tmp) / "probe"
         c.write_text(PROBE)
@@ -111,6 +113,9 @@ def fuzz_one(args, build_name: str) -> dict:
     if not (src / "pam_ftc.c").exists():
         raise RunError(f"{src}/pam_ftc.c does not exist")
     precision = precision_of(src)
+    if not re.search(r"\bint\s+pam_ftc_set_gains\s*\(", (src / "pam_ftc.h").read_text()):
+        raise RunError(f"{src / 'pam_ftc.h'} has no pam_ftc_set_gains: it predates the API the harness "
+                       f"calls (issue 12); regenerate it")
     variant = variant_of(src)
     bdir = args.build_dir.resolve()
     bdir.mkdir(parents=True, exist_ok=True)

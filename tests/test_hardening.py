@@ -88,10 +88,9 @@ def test_fuzz_reports_a_contract_violation(tmp_path):
     original = (GENERATED / "c" / "pam_ftc.c").read_text()
     (bad / "pam_ftc.c").write_text("#define pam_ftc_step pam_ftc_step_orig\n" + original + textwrap.dedent("""
         #undef pam_ftc_step
-        int pam_ftc_step(pam_ftc_state *st, const pam_ftc_gains *g,
-                         const pam_ftc_input *in, pam_ftc_output *out)
+        int pam_ftc_step(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *out)
         {
-            int rc = pam_ftc_step_orig(st, g, in, out);
+            int rc = pam_ftc_step_orig(st, in, out);
             if (rc == PAM_FTC_ERR_STATE) {
                 st->p_hat[0] = 1.0;  /* the deliberate bug */
             }
@@ -99,6 +98,65 @@ def test_fuzz_reports_a_contract_violation(tmp_path):
         }
         """))
     p, summary = fuzz(tmp_path, tmp_path / "generated", 50_000, builds=["c"])
+    assert p.returncode == 1, show(p)
+    (r,) = summary["results"]
+    assert not r["ok"] and r["findings"], r
+    assert all(Path(f).is_relative_to(tmp_path) for f in r["findings"]), r
+
+
+# Deliberate violations of the set_gains / ready contract (issue 12 item 8), each a wrapper around
+# the real function renamed NAME_orig: the fuzzer must report every one.
+API_BUGS = {
+    "set_gains_resets_estimates": ("pam_ftc_set_gains", """
+        int pam_ftc_set_gains(pam_ftc_state *st, const pam_ftc_gains *g)
+        {
+            int rc = pam_ftc_set_gains_orig(st, g);
+            if (rc == PAM_FTC_OK) {
+                st->g_hat[3] = 0.0;  /* the deliberate bug: the estimates are not kept */
+            }
+            return rc;
+        }
+        """),
+    "set_gains_refusal_writes_state": ("pam_ftc_set_gains", """
+        int pam_ftc_set_gains(pam_ftc_state *st, const pam_ftc_gains *g)
+        {
+            int rc = pam_ftc_set_gains_orig(st, g);
+            if (rc == PAM_FTC_ERR_GAINS) {
+                st->ready = 0u;  /* the deliberate bug: a refusal stops a running controller */
+            }
+            return rc;
+        }
+        """),
+    "step_ignores_ready": ("pam_ftc_step", """
+        int pam_ftc_step(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *out)
+        {
+            int rc;
+            if (st != NULL && st->ready != PAM_FTC_READY) {
+                uint32_t ready = st->ready;
+                st->ready = PAM_FTC_READY;  /* the deliberate bug: k[] used without valid gains */
+                rc = pam_ftc_step_orig(st, in, out);
+                st->ready = ready;
+            } else {
+                rc = pam_ftc_step_orig(st, in, out);
+            }
+            return rc;
+        }
+        """),
+}
+
+
+@pytest.mark.parametrize("bug", sorted(API_BUGS))
+def test_fuzz_reports_a_set_gains_contract_violation(tmp_path, bug):
+    """Negative controls for the new API: set_gains that does not keep the estimates, a refused
+    set_gains that writes the state, a step that computes on a state never given valid gains."""
+    name, wrapper = API_BUGS[bug]
+    bad = tmp_path / "generated" / "c_f32"
+    bad.mkdir(parents=True)
+    shutil.copy(GENERATED / "c_f32" / "pam_ftc.h", bad)
+    original = (GENERATED / "c_f32" / "pam_ftc.c").read_text()
+    (bad / "pam_ftc.c").write_text(f"#define {name} {name}_orig\n" + original
+                                   + f"\n#undef {name}\n" + textwrap.dedent(wrapper))
+    p, summary = fuzz(tmp_path, tmp_path / "generated", 50_000, builds=["c_f32"])
     assert p.returncode == 1, show(p)
     (r,) = summary["results"]
     assert not r["ok"] and r["findings"], r
@@ -127,15 +185,19 @@ def test_cppcheck_no_error_findings(tmp_path):
 
 
 # Every finding that remains must be a deviation documented in the generated DEVIATIONS.md.
-DOCUMENTED = {"misra-c2012-2.5": "2.5 (Advisory)", "unusedFunction": "unusedFunction"}
+DOCUMENTED = {"misra-c2012-2.5": "2.5 (Advisory)", "misra-c2012-8.7": "8.7 (Advisory)",
+              "misra-c2012-20.7": "20.7 (Required)", "unusedFunction": "unusedFunction"}
+DOCUMENTED_SINGLE = {"misra-c2012-19.2": "19.2 (Advisory)", "misra-c2012-2.3": "2.3 (Advisory)"}
 
 
 def test_cppcheck_findings_are_documented_deviations(tmp_path):
     _, findings = cppcheck_report(tmp_path, GENERATED)
-    assert {f["id"] for f in findings} <= set(DOCUMENTED), {f["id"] for f in findings} - set(DOCUMENTED)
     for build in BUILDS:
+        allowed = {**DOCUMENTED, **(DOCUMENTED_SINGLE if build == "c_f32" else {})}
+        found = {f["id"] for f in findings if f["build"] == build}
+        assert found <= set(allowed), (build, found - set(allowed))
         text = (GENERATED / build / "DEVIATIONS.md").read_text()
-        for rule_text in DOCUMENTED.values():
+        for rule_text in allowed.values():
             assert rule_text in text, (build, rule_text)
 
 
@@ -244,10 +306,9 @@ def test_fuzz_reports_a_command_beyond_the_valve_limit(tmp_path):
     original = (src / "pam_ftc.c").read_text()
     (src / "pam_ftc.c").write_text("#define pam_ftc_step pam_ftc_step_orig\n" + original + textwrap.dedent("""
         #undef pam_ftc_step
-        int pam_ftc_step(pam_ftc_state *st, const pam_ftc_gains *g,
-                         const pam_ftc_input *in, pam_ftc_output *out)
+        int pam_ftc_step(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *out)
         {
-            int rc = pam_ftc_step_orig(st, g, in, out);
+            int rc = pam_ftc_step_orig(st, in, out);
             if (rc == PAM_FTC_OK && out->v == PAM_FTC_V_MAX) {
                 out->v = nextafterf(out->v, 1.0f);  /* the deliberate bug */
             }
@@ -267,8 +328,9 @@ def test_fuzz_reports_a_command_beyond_the_valve_limit(tmp_path):
 @pytest.mark.parametrize("robust,saturate", [("sampled", False), ("paper", True), ("sampled", True)])
 def test_variant_single_build_symbols(robust, saturate, tmp_path):
     """The float build of each issue-11 variant, -O0 and -O2 under the strict flags: no heap, no
-    stdio, no writable file-scope data, and no libm beyond test_codegen_c's FLOAT_LIBM and the
-    exact VARIANT_FLOAT_LIBM (fminf for the sampled width or the limit, fmaxf for the limit)."""
+    stdio, no writable file-scope data, and no libm beyond test_codegen_c's FLOAT_LIBM and
+    VARIANT_FLOAT_LIBM (both empty since issue 12: min and max are the file's own pam_ftc_fminf
+    for the sampled width or the limit, pam_ftc_fmaxf for the limit)."""
     from conftest import mutate_params
     from codegen.emit import render_tree, write_tree
     from derivation.params import load_params
@@ -287,5 +349,6 @@ def test_variant_single_build_symbols(robust, saturate, tmp_path):
         assert und <= FLOAT_LIBM | VARIANT_FLOAT_LIBM, sorted(und - FLOAT_LIBM - VARIANT_FLOAT_LIBM)
         assert not und & (DOUBLE_LIBM | FORBIDDEN_CALLS), sorted(und & (DOUBLE_LIBM | FORBIDDEN_CALLS))
         assert not [s for s in nm_symbols(obj) if s[0] in DATA_TYPES]
-        if opt == "-O0":            # the variant's operations are really calls here
-            assert ("fmaxf" in und) == saturate and "fminf" in und, und
+        if opt == "-O0":            # the variant's operations are really the file's own functions here
+            local = {name for typ, name in nm_symbols(obj) if typ == "t"}
+            assert ("pam_ftc_fmaxf" in local) == saturate and "pam_ftc_fminf" in local, sorted(local)
