@@ -232,3 +232,25 @@ def test_readme_cmake_route_cross_links(build, tmp_path):
     assert compile_lines and all("-ffp-contract=off" in x and "-O3" not in x for x in compile_lines)
     names = {name for _, name in nm_symbols(bdir / "app")}
     assert {"pam_ftc_step", "pam_ftc_set_gains"} <= names
+
+
+def test_contraction_flag_stated_first_and_carried_by_cmake():
+    for build in BUILDS:
+        for name in ("pam_ftc.h", "pam_ftc.c"):
+            head = "\n".join((GENERATED / build / name).read_text().splitlines()[:6])
+            assert "-ffp-contract=off" in head, (build, name)
+        cmake = (GENERATED / build / "CMakeLists.txt").read_text()
+        assert "target_compile_options(pam_ftc PRIVATE $<$<C_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)" in cmake
+
+
+@pytest.mark.parametrize("argv, says", [(["--prefix", "Knee"], "--prefix 'Knee': must be"),
+                                        (["--prefix", "knee_"], "must be"), (["--prefix", "a__b"], "must be"),
+                                        (["--prefix", "x" * 29], "at most 28"),
+                                        (["--prefix", "knee", "--out", "generated"], "unprefixed reference")])
+def test_prefix_refusals(argv, says, tmp_path):
+    before = {p: p.read_bytes() for p in sorted((GENERATED / "c").iterdir())}
+    res = subprocess.run([str(ROOT / ".venv" / "bin" / "python"), "-m", "codegen", *argv], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert res.returncode == 2 and says in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert "Traceback" not in res.stderr
+    assert {p: p.read_bytes() for p in sorted((GENERATED / "c").iterdir())} == before

@@ -1,6 +1,10 @@
 /*
  * pam_ftc.c -- GENERATED FILE, DO NOT EDIT. Regenerate with `make regenerate`.
  *
+ * Build with -ffp-contract=off (GCC, Clang). GCC's GNU C default fuses a*b + c into FMAs where the
+ * target has them and changes the bits (README: by how much). -std, -O, the float ABI and
+ * -ffreestanding do not change them; -ffast-math and x87 excess precision would.
+ *
  * Generator: pam-ftc codegen 0.1.0, template pam_ftc.c.j2; CasADi 3.8.2
  * Params:    paper.toml, SHA-256 77c4aa8b4960ed17bb3df582438a5d71ad053291cbed32025fa7cb37c072ad0f
  * Variant:   regressor "paper", discretization "euler", single precision (float)

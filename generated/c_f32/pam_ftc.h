@@ -1,6 +1,10 @@
 /*
  * pam_ftc.h -- GENERATED FILE, DO NOT EDIT. Regenerate with `make regenerate`.
  *
+ * Build with -ffp-contract=off (GCC, Clang). GCC's GNU C default fuses a*b + c into FMAs where the
+ * target has them and changes the bits (README: by how much). -std, -O, the float ABI and
+ * -ffreestanding do not change them; -ffast-math and x87 excess precision would.
+ *
  * Generator: pam-ftc codegen 0.1.0, template pam_ftc.h.j2; CasADi 3.8.2
  * Params:    paper.toml, SHA-256 77c4aa8b4960ed17bb3df582438a5d71ad053291cbed32025fa7cb37c072ad0f
  * Variant:   regressor "paper", discretization "euler", single precision (float)
@@ -13,10 +17,9 @@
 #define PAM_FTC_H
 
 /*
- * Build: compile this file with -ffp-contract=off (GCC, Clang; CMakeLists.txt here does). GCC's
- * default for GNU C (-ffp-contract=fast) fuses a*b + c into FMAs where the target has them (Cortex-M4F,
- * x86 with -mfma) and changes the low bits of every result; the README states the measured difference.
- * No -std, -O, float ABI or -ffreestanding choice changes the results.
+ * Build: -ffp-contract=off, as the banner says (CMakeLists.txt here sets it for pam_ftc.c). GCC's GNU C
+ * default (-ffp-contract=fast) contracts into FMAs on the Cortex-M4F and on x86 with -mfma. No -std, -O,
+ * float ABI or -ffreestanding choice changes the results.
  * Links without libm under any flags: every math function it calls is defined in generated/c_f32/pam_ftc.c.
  *
  * Contract
