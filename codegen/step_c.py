@@ -36,12 +36,18 @@ class StepC:
     bounds: list[str]
     sigma_bounds: list[str]
     terms: list[str]
-    pre_check: str               # slow path, before tanh: the results before tanh and the explicit inputs finite
+    slow_values: list[str]       # what the slow path gets in r[] (r[j] = slow_values[j])
+    pre_check: str               # slow path, before tanh: the results before tanh, the explicit inputs and
+                                 # tanh's dividend finite, tanh's argument not NaN (in terms of r[])
     tail_params: list[str]       # pam_ftc_tail's parameters: tanh's argument, then the values it reads
+    tail_args: list[str]         # the same in the slow path (r[])
     tail: list[str]              # its body: tanh and what follows, into tail[]
     tail_names: list[str]        # what tail[j] holds: v (and v_raw, sigma)
     tail_check: str              # slow path, after tanh: v (v_raw and the chosen estimates) finite
-    commits: list[str]           # out->v, out->s, the estimates
+    fast_early: list[str]        # fast path: stores before tanh is called (s, and the estimates unless
+    fast_late: list[str]         # saturated), and after it (v, the estimates chosen by sigma)
+    slow_commits: list[str]      # the slow path's stores of an accepted sample (from r[] and tail[])
+    numerator: str | None        # tanh's dividend s*G_hat^T w: in the test, so its overflow is ERR_RANGE
     n_pre: int                   # per-sample instructions before tanh (literal loads included)
     n_static: int                # instructions moved into pam_ftc_set_gains
 
@@ -150,6 +156,7 @@ def step_c(cert: Certificate, prec: Precision) -> StepC:
 
     tested = lambda o: o in cert.tested  # noqa: E731
     tanh_arg = pre_out[(cert.tanh_arg_output, 0)]
+    numerator = _numerator(f, producer, int(tanh_arg[1:]))
     bounds_ks = [k for k in cert.post if k not in cert.selector]
     hi, hi_out = evaluate(bounds_ks, "_hi", cert.tanh_input, prec.literal(1.0), tested)
     lo, lo_out = evaluate(bounds_ks, "_lo", cert.tanh_input, prec.literal(-1.0), tested)
@@ -173,23 +180,49 @@ def step_c(cert: Certificate, prec: Precision) -> StepC:
         return [d[key] for key in sorted(d)]
     explicit = [lvalues(STEP_INPUTS, INPUT_PREFIX)[i][nz] for i, nz in cert.explicit if STEP_INPUTS[i] not in GAINS]
     results = [v for (o, nz), v in sorted(pre_out.items()) if o in cert.tested]
-    terms = results + ordered(hi_out) + ordered(lo_out) + ordered(on_out) + ordered(off_out) + explicit + [tanh_arg]
+    guard = [numerator] if numerator else []
+    terms = results + ordered(hi_out) + ordered(lo_out) + ordered(on_out) + ordered(off_out) + explicit + guard \
+        + [tanh_arg]
+    # the slow path gets every value it needs in one array r[] (nothing recomputed, nothing printed twice)
+    slow = list(dict.fromkeys(results + ordered(on_out) + ordered(off_out) + guard + params))
+    r = {name: f"r[{j}]" for j, name in enumerate(slow)}
+    sub = lambda name: r.get(name, name)  # noqa: E731
     finite = lambda xs: " && ".join(f"isfinite({x})" for x in xs)  # noqa: E731
+    zero = prec.literal(0.0)
     if cert.sigma_input is None:
-        tail_check = f"isfinite({tail['v']})"
+        tail_check = f"isfinite({tail['v']}) != 0"
     else:
-        tail_check = (f"isfinite({tail['v_raw']}) && (({tail['sigma_arg']} > {prec.literal(0.0)}) ? "
-                      f"({finite(ordered(on_out))}) : ({finite(ordered(off_out))}))")
-    commits = [f"out->v = {tail['v']};", f"out->s = {pre_out[(outs['s'], 0)]};"]
-    for m in STATE:
-        o = outs[m.name + "_next"]
-        for i in range(m.size):
-            value = pre_out[(o, i)] if cert.sigma_input is None else \
-                f"({tail['sigma_arg']} > {prec.literal(0.0)}) ? {on_out[(o, i)]} : {off_out[(o, i)]}"
-            commits.append(f"st->{m.name}[{i}] = {value};")
+        tail_check = (f"isfinite({tail['v_raw']}) && (({tail['sigma_arg']} > {zero}) ? "
+                      f"({finite([sub(x) for x in ordered(on_out)])}) : ({finite([sub(x) for x in ordered(off_out)])}))")
+
+    def commits(val) -> tuple[list[str], list[str]]:
+        """Stores of one accepted sample: (before tanh, after it); val maps a value's name to its C."""
+        early, late = [f"out->s = {val(pre_out[(outs['s'], 0)])};"], [f"out->v = {tail['v']};"]
+        for m in STATE:
+            o = outs[m.name + "_next"]
+            for i in range(m.size):
+                target = f"st->{m.name}[{i}]"
+                if cert.sigma_input is None:
+                    early.append(f"{target} = {val(pre_out[(o, i)])};")
+                else:
+                    late.append(f"{target} = ({tail['sigma_arg']} > {zero}) ? {val(on_out[(o, i)])} : "
+                                f"{val(off_out[(o, i)])};")
+        return early, late
+    fast_early, fast_late = commits(lambda x: x)
+    slow_early, slow_late = commits(sub)
     return StepC(coefficients=[_describe(cert, producer, s) for s in coeff], set_gains=set_gains,
                  k_stores=[f"st->k[{j}] = w{s};" for j, s in enumerate(coeff)], pre=pre, bounds=hi + lo,
-                 sigma_bounds=sigma_bounds, terms=terms,
-                 pre_check=" && ".join([f"isfinite({x})" for x in results + explicit] + [f"!isnan({tanh_arg})"]),
-                 tail_params=params, tail=post, tail_names=tail_names, tail_check=tail_check, commits=commits,
-                 n_pre=len(pre), n_static=len(set_gains))
+                 sigma_bounds=sigma_bounds, terms=terms, slow_values=slow,
+                 pre_check=" && ".join([f"isfinite({sub(x)})" for x in results + explicit + guard]
+                                       + [f"!isnan({sub(tanh_arg)})"]),
+                 tail_params=params, tail_args=[sub(x) for x in params], tail=post, tail_names=tail_names,
+                 tail_check=tail_check, fast_early=fast_early, fast_late=fast_late, slow_commits=slow_early + slow_late,
+                 numerator=numerator, n_pre=len(pre), n_static=len(set_gains))
+
+
+def _numerator(f, producer: dict[int, int], slot: int) -> str | None:
+    """The dividend of the division that yields tanh's argument (s*G_hat^T w), or None."""
+    k = producer.get(slot)
+    if k is None or op_name(f, k) != "DIV":
+        return None
+    return f"w{reads(f, k)[0]}"

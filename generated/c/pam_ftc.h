@@ -48,7 +48,9 @@
  *     PAM_FTC_ERR_INPUT  an input member not finite
  *     PAM_FTC_ERR_STATE  an estimate in *st not finite (a corrupted state)
  *     PAM_FTC_ERR_RANGE  finite inputs whose result would not be finite in this precision
- *                        (e.g. ||x||^2 overflowing); the estimates are not advanced
+ *                        (e.g. ||x||^2 overflowing), or whose tanh argument's dividend
+ *                        s*G_hat^T w overflows (tanh would then see +-inf whatever eps_v is, and
+ *                        v could be wrong though finite); the estimates are not advanced
  * The outcome is as if checked in this order; the step computes first and accepts on one test, a
  * sum proven (at generation, codegen/certify.py) to be finite only if every check passes (pam_ftc.c
  * says which terms); it diagnoses only a refused sample. The test does not trust k[]: whatever its

@@ -210,26 +210,28 @@ static pam_ftc_real pam_ftc_tanhf(pam_ftc_real x)
         67108864.0f,
         134217728.0f
     };
-    pam_ftc_real a = (x < 0.0f) ? -x : x;
+    const pam_ftc_real a = pam_ftc_fabsf(x);
     pam_ftc_real r;
-    if (isnan(x) != 0) {
-        r = x;
-    } else if (a < 0.550000012f) {
-        pam_ftc_real z = a*a;
-        r = a + ((a*z)*(-0.333333194f + (z*(0.133326992f + (z*(-0.05386509f + (z*(0.0211273003f + (z*(-0.00635658717f))))))))));
+    if (a < 0.550000012f) {
+        /* odd polynomial on x itself: the same bits as on |x| with the sign put back (rounding is symmetric) */
+        const pam_ftc_real z = x*x;
+        r = x + ((x*z)*(-0.333333194f + (z*(0.133326992f + (z*(-0.05386509f + (z*(0.0211273003f + (z*(-0.00635658717f))))))))));
     } else if (a < 9.0625f) {
-        pam_ftc_real y = a + a;
-        pam_ftc_real kr = (y*1.44269502f) + 0.5f;
-        int k = PAM_FTC_CAST(int, kr);
-        pam_ftc_real kf = PAM_FTC_CAST(pam_ftc_real, k);
-        pam_ftc_real q = (y - (kf*0.693145752f)) - (kf*1.42860677e-06f);
-        pam_ftc_real e = 1.0f + (q*(1.0f + (q*(0.5f + (q*(0.166666672f + (q*(0.0416666679f
+        const pam_ftc_real y = a + a;
+        const pam_ftc_real kr = (y*1.44269502f) + 0.5f;
+        const int k = PAM_FTC_CAST(int, kr);
+        const pam_ftc_real kf = PAM_FTC_CAST(pam_ftc_real, k);
+        const pam_ftc_real q = (y - (kf*0.693145752f)) - (kf*1.42860677e-06f);
+        const pam_ftc_real e = 1.0f + (q*(1.0f + (q*(0.5f + (q*(0.166666672f + (q*(0.0416666679f
             + (q*(0.00833333377f + (q*(0.00138888892f + (q*0.000198412701f)))))))))))));
-        r = 1.0f - (2.0f/((e*pam_ftc_pow2[k]) + 1.0f));
+        const pam_ftc_real t = 1.0f - (2.0f/((e*pam_ftc_pow2[k]) + 1.0f));
+        r = (x < 0.0f) ? -t : t;
+    } else if (isnan(x) == 0) {
+        r = (x < 0.0f) ? -1.0f : 1.0f;
     } else {
-        r = 1.0f;
+        r = x;                                  /* NaN in, NaN out: tested last, it is the rarest case */
     }
-    return (x < 0.0f) ? -r : r;
+    return r;
 }
 
 void pam_ftc_gains_default(pam_ftc_gains *g)
@@ -343,7 +345,7 @@ static int pam_ftc_diagnose(const pam_ftc_state *st, const pam_ftc_input *in)
 #define PAM_FTC_N_TAIL 1
 
 /* tanh and the instructions after it: v from tanh's argument w74 and the
- * values before tanh that they read. One call site (pam_ftc_step). */
+ * values before tanh that they read (called by the fast path and by the slow path). */
 static void pam_ftc_tail(pam_ftc_real w74, pam_ftc_real w33, pam_ftc_real w18, pam_ftc_real tail[PAM_FTC_N_TAIL])
 {
     const pam_ftc_real w34 = pam_ftc_tanhf(w74);
@@ -353,17 +355,58 @@ static void pam_ftc_tail(pam_ftc_real w74, pam_ftc_real w33, pam_ftc_real w18, p
     tail[PAM_FTC_TAIL_V] = w37;
 }
 
+/* The slow path is out of line, so that the fast path keeps nothing alive for it. */
+#if defined(__GNUC__)
+#define PAM_FTC_COLD __attribute__((noinline, cold))
+#else
+#define PAM_FTC_COLD
+#endif
+#define PAM_FTC_N_SLOW 12
+
+/* The slow path: a sample whose fast test (a sum) was not finite. r[] holds the step's values
+ * (w15, w48, w51, w53, w62, w65, w68, w71, w72, w74, w33, w18). It accepts the sample if every
+ * value the test sums is finite one by one (the sum may just have overflowed), deciding v from tanh
+ * itself rather than from its bounds; otherwise it writes v = s = 0 and the contract's code. */
+static PAM_FTC_COLD int pam_ftc_slow(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *out,
+                                     const pam_ftc_real r[PAM_FTC_N_SLOW])
+{
+    int rc = PAM_FTC_ERR_RANGE;
+    pam_ftc_real tail[PAM_FTC_N_TAIL];
+    if (isfinite(r[0]) && isfinite(r[1]) && isfinite(r[2]) && isfinite(r[3]) && isfinite(r[4]) && isfinite(r[5]) && isfinite(r[6]) && isfinite(r[7]) && isfinite(in->yd_ddot) && isfinite(r[8]) && !isnan(r[9])) {
+        pam_ftc_tail(r[9], r[10], r[11], tail);
+        if (isfinite(tail[PAM_FTC_TAIL_V]) != 0) {
+            out->s = r[0];
+            st->p_hat[0] = r[1];
+            st->p_hat[1] = r[2];
+            st->p_hat[2] = r[3];
+            st->g_hat[0] = r[4];
+            st->g_hat[1] = r[5];
+            st->g_hat[2] = r[6];
+            st->g_hat[3] = r[7];
+            out->v = tail[PAM_FTC_TAIL_V];
+            rc = PAM_FTC_OK;
+        }
+    }
+    if (rc != PAM_FTC_OK) {
+        rc = pam_ftc_diagnose(st, in);
+        out->v = 0.0f;
+        out->s = 0.0f;
+    }
+    return rc;
+}
+
 /*
  * pam_ftc_step: CasADi's instruction list of the step (85 instructions, each value computed
  * once; 15 of them, on the gains alone, live in pam_ftc_set_gains), each statement printed once.
  * Everything that does not need tanh is computed first, with v at tanh = +1 and -1. The sample is
  * accepted at once if the sum of s, the next estimates, those two bounds of v, the inputs no result
- * depends on (yd_ddot) and tanh's argument is finite (proof: codegen/certify.py;
- * the other 18 inputs and the estimates each reach a term through + - * / sqrt |.| only, which
- * keep inf and NaN; v lies between its two bounds). If the sum is not finite, the slow path decides
- * from the values themselves: s, the next estimates and those inputs finite, tanh's argument not
- * NaN, then v finite.
- * A refused sample writes v = s = 0 and the contract's code (pam_ftc_diagnose).
+ * depends on (yd_ddot), tanh's dividend s*G_hat^T w and its argument is finite
+ * (proof: codegen/certify.py; the other 18 inputs and the estimates each reach a term through
+ * + - * / sqrt |.| only, which keep inf and NaN; v lies between its two bounds). Then s and the
+ * estimates are committed before tanh is called, and v after it. Any other sample goes to pam_ftc_slow.
+ * tanh's dividend is in the test so that its overflow (huge eps_v with huge s*G_hat^T w) is
+ * PAM_FTC_ERR_RANGE, not a tanh of +-inf; its argument, so that a k[] set_gains never wrote cannot
+ * make it NaN.
  */
 int pam_ftc_step(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *out)
 {
@@ -448,29 +491,23 @@ int pam_ftc_step(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *out
         const pam_ftc_real w35_lo = w33*w34_lo;
         const pam_ftc_real w36_lo = w18 + w35_lo;
         const pam_ftc_real w37_lo = -w36_lo;
-        const pam_ftc_real sum = (((w15 + w48) + (w51 + w53)) + ((w62 + w65) + (w68 + w71))) + ((w37_hi + w37_lo) + (in->yd_ddot + w74));
-        const int fast = isfinite(sum);
-        pam_ftc_real tail[PAM_FTC_N_TAIL];
-        rc = PAM_FTC_ERR_RANGE;
-        if (fast || (isfinite(w15) && isfinite(w48) && isfinite(w51) && isfinite(w53) && isfinite(w62) && isfinite(w65) && isfinite(w68) && isfinite(w71) && isfinite(in->yd_ddot) && !isnan(w74))) {
+        const pam_ftc_real sum = (((w15 + w48) + (w51 + w53)) + ((w62 + w65) + (w68 + w71))) + (((w37_hi + w37_lo) + (in->yd_ddot + w72)) + w74);
+        if (isfinite(sum) != 0) {
+            pam_ftc_real tail[PAM_FTC_N_TAIL];
+            out->s = w15;
+            st->p_hat[0] = w48;
+            st->p_hat[1] = w51;
+            st->p_hat[2] = w53;
+            st->g_hat[0] = w62;
+            st->g_hat[1] = w65;
+            st->g_hat[2] = w68;
+            st->g_hat[3] = w71;
             pam_ftc_tail(w74, w33, w18, tail);
-            if (fast || (isfinite(tail[PAM_FTC_TAIL_V]))) {
-                out->v = tail[PAM_FTC_TAIL_V];
-                out->s = w15;
-                st->p_hat[0] = w48;
-                st->p_hat[1] = w51;
-                st->p_hat[2] = w53;
-                st->g_hat[0] = w62;
-                st->g_hat[1] = w65;
-                st->g_hat[2] = w68;
-                st->g_hat[3] = w71;
-                rc = PAM_FTC_OK;
-            }
-        }
-        if (rc != PAM_FTC_OK) {
-            out->v = 0.0f;
-            out->s = 0.0f;
-            rc = pam_ftc_diagnose(st, in);
+            out->v = tail[PAM_FTC_TAIL_V];
+            rc = PAM_FTC_OK;
+        } else {
+            const pam_ftc_real r[PAM_FTC_N_SLOW] = {w15, w48, w51, w53, w62, w65, w68, w71, w72, w74, w33, w18};
+            rc = pam_ftc_slow(st, in, out, r);
         }
     }
     return rc;
