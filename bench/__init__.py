@@ -25,6 +25,12 @@ m4           instructions per step on the emulated Cortex-M4 (firmware/ PIL harn
 The generated C is the tree of the params file (codegen.emit.tree_for: generated/ for
 params/paper.toml, build/<stem>/ for any other file); every number of the scenario comes from it.
 
+The generated step and the baselines have the set-gains API (issue 12 item 8): the gains are
+validated and their constants precomputed once, by pam_ftc_set_gains / bl_set_gains before the
+records are stepped, and the step (what is counted and timed) checks only what changes per sample.
+The targets of that item: <= 150 M4F instructions per step (median, full per-sample contract) and
+generated / baseline <= 1.05 in callgrind Ir and ns on x86 and in QEMU icount on the M4F.
+
 Wall-clock ratios are against a baseline timed in the same run, interleaved with it, never
 absolute thresholds. Nothing here asserts a timing.
 
@@ -54,7 +60,7 @@ from .base import (BASELINE_LAW, BENCH, CFLAGS, GAIN_NAMES, LAW_KEYS, LDFLAGS, L
 from .compile import (_run, build_variant, callgrind, compile_exe, defined_symbols,  # noqa: F401
                       harness_outputs, time_once)
 from .loop import bench_closed_loop
-from .m4 import bench_m4, m4_report, m4_section, m4_targets
+from .m4 import GOAL_M4_INSTRUCTIONS, GOAL_RATIO, bench_m4, m4_report, m4_section, m4_targets  # noqa: F401
 from .records import (compare_cases, componentwise_error, make_cases, make_probes,  # noqa: F401
                       make_records, normwise_error, oracle_outputs, oracle_variant, write_cases, write_records)
 from .step import NothingToTime, bench_step, usable_records  # noqa: F401
@@ -81,21 +87,27 @@ def targets(step: dict | None, loop: dict | None) -> list[dict]:
     if step:
         v = step["variants"]
         ir = {k: x["callgrind"]["ir_per_call"] for k, x in v.items()}
+        ns = {k: x["time"]["ns_per_call"]["median"] for k, x in v.items()}
         lw = step.get("law", {})
         other = ("" if lw.get("baselines_apply", True) else
                  f" (the baseline computes {lw['baselines_label']}; the file's law is {lw['params_label']})")
         for gen, base in (("gen_double", "baseline_double"), ("gen_single", "baseline_single")):
             r = ir[gen] / ir[base]
-            t.append({"target": f"{gen} instructions <= 1.10 x {base} (x86-64)", "value": r, "goal": 1.10,
-                      "met": r <= 1.10, "detail": f"{ir[gen]:.1f} vs {ir[base]:.1f} Ir/call" + other})
-        for gen in ("gen_double", "gen_double_core"):
-            for peer in ("casadi_emitted", "sympy_cse"):
-                r = ir[gen] / ir[peer]
-                t.append({"target": f"{gen} fewer instructions than {peer}", "value": r, "goal": 1.0,
-                          "met": ir[gen] < ir[peer],
-                          "detail": f"{ir[gen]:.1f} vs {ir[peer]:.1f} Ir/call"
-                                    + (" (gen_double validates, the peer does not)" if gen == "gen_double" else
-                                       " (neither validates)")})
+            t.append({"target": f"{gen} instructions <= {GOAL_RATIO} x {base} (x86-64, callgrind Ir)", "value": r,
+                      "goal": GOAL_RATIO, "met": r <= GOAL_RATIO,
+                      "detail": f"{ir[gen]:.1f} vs {ir[base]:.1f} Ir/call" + other})
+            r = ns[gen] / ns[base]
+            t.append({"target": f"{gen} time <= {GOAL_RATIO} x {base} (x86-64, median ns, interleaved runs)",
+                      "value": r, "goal": GOAL_RATIO, "met": r <= GOAL_RATIO,
+                      "detail": f"{ns[gen]:.2f} vs {ns[base]:.2f} ns/call, harness loop included; wall clock on a "
+                                "shared machine: noisy" + other})
+        for peer in ("casadi_emitted", "sympy_cse"):
+            r = ir["gen_double"] / ir[peer]
+            t.append({"target": f"gen_double fewer instructions than {peer}", "value": r, "goal": 1.0,
+                      "met": ir["gen_double"] < ir[peer],
+                      "detail": f"{ir['gen_double']:.1f} vs {ir[peer]:.1f} Ir/call (gen_double validates and takes "
+                                "its gains' constants from the state; the peer validates nothing and takes the "
+                                "gains every call)"})
     if loop:
         r = loop["runs"]
         for ref in ("scipy_lsoda", "scipy_rk45"):
@@ -107,6 +119,31 @@ def targets(step: dict | None, loop: dict | None) -> list[dict]:
                           "met": s >= 1000.0, "detail": f"{s:.3g}x; missing factor {1000.0 / s:.3g}"
                           if s < 1000 else f"{s:.3g}x"})
     return t
+
+
+def cost_floor(step: dict | None, m4: dict) -> dict:
+    """Issue 12 item 8 in one place: the M4F instructions per step of the generated single build
+    against 150, and generated / baseline on x86 (Ir, ns) and on the M4F (icount) against 1.05."""
+    out = {"goal_m4_instructions": GOAL_M4_INSTRUCTIONS, "goal_ratio": GOAL_RATIO}
+    if step:
+        v = step["variants"]
+        for prec in ("double", "single"):
+            g, b = v[f"gen_{prec}"], v[f"baseline_{prec}"]
+            out[f"x86_{prec}"] = {
+                "ir_generated": g["callgrind"]["ir_per_call"], "ir_baseline": b["callgrind"]["ir_per_call"],
+                "ir_ratio": g["callgrind"]["ir_per_call"] / b["callgrind"]["ir_per_call"],
+                "ns_generated": g["time"]["ns_per_call"]["median"], "ns_baseline": b["time"]["ns_per_call"]["median"],
+                "ns_ratio": g["time"]["ns_per_call"]["median"] / b["time"]["ns_per_call"]["median"],
+                "bitwise_identical_outputs": b["agreement"].get("vs_generated", {}).get("bitwise_identical")}
+    if m4.get("present") and "generated_single" in m4:
+        out["m4f_single"] = {"instructions_generated": m4["generated_single"]["median"],
+                             "instructions_baseline": m4["baseline_single"]["median"],
+                             "instructions_baseline_noval": m4.get("baseline_single_noval", {}).get("median"),
+                             "ratio": m4["ratio_median"], "source": "measured in this run (QEMU icount)"}
+    elif m4.get("present") and m4.get("summary"):
+        out["m4f_single"] = {"instructions_generated": m4["summary"].get("median"),
+                             "source": f"{m4['path']} {m4['summary']['key']} (no baseline there: ratio not known)"}
+    return out
 
 
 def machine() -> dict:
@@ -183,5 +220,6 @@ def run(params, quick: bool = False, calls: int | None = None, repeats: int | No
     result["m4"] = (bench_m4(build / "m4", params, trees) if ("m4" in sections and not quick)
                     else m4_section(m4_report(params), params))
     result["targets"] = targets(result["step"], result["closed_loop"]) + m4_targets(result["m4"])
+    result["cost_floor"] = cost_floor(result["step"], result["m4"])
     result["machine"]["loadavg_end"] = list(os.getloadavg())
     return result

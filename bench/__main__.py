@@ -100,6 +100,28 @@ def tools_table(tools: dict) -> list[str]:
         f" ({v['repeats']} runs)" for v in tools.values()]
 
 
+def cost_floor_lines(cf: dict) -> list[str]:
+    """Issue 12 item 8 (API at the cost floor) in a few lines: M4F count and the three ratios."""
+    lines = [f"Cost floor (issue 12 item 8; goals: <= {cf['goal_m4_instructions']:.0f} M4F instructions per step, "
+             f"generated/baseline <= {cf['goal_ratio']})"]
+    m = cf.get("m4f_single")
+    if m and m.get("instructions_baseline") is not None:
+        lines.append(f"  M4F  single: {m['instructions_generated']:.1f} instructions per step (median), baseline "
+                     f"{m['instructions_baseline']:.1f}, ratio {m['ratio']:.3f}; no-checks floor "
+                     f"{_f(m['instructions_baseline_noval'])}")
+    elif m:
+        lines.append(f"  M4F  single: {m['instructions_generated']} instructions per step ({m['source']})")
+    else:
+        lines.append("  M4F: not measured in this run (--quick reads the firmware report; none there)")
+    for prec in ("double", "single"):
+        x = cf.get(f"x86_{prec}")
+        if x:
+            lines.append(f"  x86  {prec}: Ir {x['ir_generated']:.1f} / {x['ir_baseline']:.1f} = {x['ir_ratio']:.3f}; "
+                         f"ns {x['ns_generated']:.2f} / {x['ns_baseline']:.2f} = {x['ns_ratio']:.3f} (noisy); "
+                         f"outputs bit-identical: {x['bitwise_identical_outputs']}")
+    return lines + [""]
+
+
 def check_args(args, sections: tuple) -> Path:
     """Options and --out checked (UsageError: exit 2) before anything runs; the JSON's path."""
     from derivation.cli import UsageError
@@ -158,19 +180,21 @@ def main(argv: list[str] | None = None) -> int:
         lines += loop_table(result["closed_loop"], result["inputs"]) + [""]
     if result.get("tools"):
         lines += tools_table(result["tools"]) + [""]
+    lines += cost_floor_lines(result["cost_floor"])
     if result["targets"]:
         lines.append("Targets (goals, not assertions)")
         lines += [f"  [{'met' if t['met'] else 'NOT MET'}] {t['target']}: {t['detail']}" for t in result["targets"]]
         lines.append("")
     m4 = result["m4"]
     if m4.get("present") and "generated_single" in m4:        # measured in this run
-        lines.append(f"Cortex-M4 (QEMU icount, {m4['reps']} repetitions per step), instructions per step, median [min..max]:")
-        for a, b, ratio in (("generated_single", "baseline_single", "ratio_median"),
-                            ("generated_single_core", "baseline_single_noval", "ratio_median_core")):
-            if a in m4:
-                ga, gb = m4[a], m4[b]
-                lines.append(f"  {a:22s} {ga['median']:6.1f} [{ga['min']:.1f}..{ga['max']:.1f}]   {b:22s} "
-                             f"{gb['median']:6.1f} [{gb['min']:.1f}..{gb['max']:.1f}]   ratio {m4[ratio]:.2f}")
+        lines.append(f"Cortex-M4F (QEMU icount, {m4['reps']} repetitions per step), instructions per step, "
+                     "median [min..max]:")
+        for name in ("generated_single", "baseline_single", "baseline_single_noval"):
+            if name in m4:
+                x = m4[name]
+                lines.append(f"  {name:22s} {x['median']:6.1f} [{x['min']:.1f}..{x['max']:.1f}]   "
+                             f"{m4['variants'][name]}")
+        lines.append(f"  ratio generated_single / baseline_single: {_f(m4['ratio_median'], '.3f')}")
     elif m4.get("present"):                                    # read from the same file's firmware report
         sm = m4.get("summary")
         x86 = (result.get("step") or {}).get("variants", {}).get("gen_single")

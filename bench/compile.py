@@ -41,8 +41,8 @@ def compile_exe(name: str, units: list[tuple[Path, tuple, tuple]], work: Path) -
 
 
 def build_variant(v: Variant, work: Path) -> Path:
-    harness_defs = {"api": ("BENCH_KIND_API", f"BENCH_STEP={v.entry}"), "casadi": ("BENCH_KIND_CASADI",),
-                    "sympy": ("BENCH_KIND_SYMPY",)}[v.kind]
+    harness_defs = {"api": ("BENCH_KIND_API", f"BENCH_STEP={v.entry}", f"BENCH_SET_GAINS={v.set_gains}"),
+                    "casadi": ("BENCH_KIND_CASADI",), "sympy": ("BENCH_KIND_SYMPY",)}[v.kind]
     units = [(BENCH / "harness.c", v.include, harness_defs)]
     units += [(src, v.include, v.defines) for src in v.sources]
     return compile_exe(v.name, units, work)

@@ -2,7 +2,9 @@
  * harness.c -- the C driver of the controller-step benchmark (python -m bench).
  *
  * One executable per variant: this file is compiled with one of
- *   -DBENCH_KIND_API -DBENCH_STEP=<fn>  fn has the pam_ftc.h API (generated builds, baselines);
+ *   -DBENCH_KIND_API -DBENCH_STEP=<fn> -DBENCH_SET_GAINS=<fn>
+ *                                       the pam_ftc.h API (generated builds, baselines): the gains
+ *                                       are set once by set_gains, the step takes (st, in, out);
  *                                       -I selects generated/c or generated/c_f32 (the precision)
  *   -DBENCH_KIND_CASADI                 CasADi's generated pam_ftc_step(arg, res, iw, w, mem),
  *                                       casadi_step.h on the include path
@@ -13,14 +15,21 @@
  * Every variant does the same work per call: call the step on one 12-value record (x1, x2, yd,
  * yd_dot, yd_ddot, p_hat[3], g_hat[4]; each call independent, from the record's estimates), add
  * all nine outputs to an accumulator (written to a volatile sink at the end), count non-zero
- * status codes, and copy the record of two calls ahead into the buffers just used.
+ * status codes, and copy the record of two calls ahead into the buffers just used. The API kind
+ * sets the gains once, before the loop (its set-gains call is not part of a sample: that is the
+ * point of the API); CasADi's and SymPy's functions take the gains as inputs of every call.
  *
  * Usage:
  *   harness check RECORDS OUT    one call per record; OUT gets n x (rc, v, s, p_hat[3], g_hat[4])
- *   harness cases CASES OUT      one call per case (20 values: record then its own gains), then
- *                                (API kind) four calls with one NULL pointer each; out as above
- *                                (v, s read back from a sentinel-filled output, so "writes nothing"
- *                                is visible)
+ *   harness cases CASES OUT      per case (20 values: record then its own gains) one call from a
+ *                                fresh state (set_gains(case gains) on a zeroed state: if it fails,
+ *                                the state holds no gains); then (API kind) per case one call
+ *                                after a runtime change of gains (set_gains(first case's gains),
+ *                                then set_gains(case gains): if the second fails the first stay);
+ *                                then three step calls with st, in, out NULL in turn, and two
+ *                                set_gains calls with st, g NULL (row: its code and the state).
+ *                                Out as above, v and s read back from a sentinel-filled output,
+ *                                so "writes nothing" is visible
  *   harness count RECORDS PASSES PASSES x n calls (run under callgrind), prints "calls N"
  *   harness time RECORDS CALLS   one warm-up pass, then CALLS calls cycling through the records,
  *                                timed with CLOCK_MONOTONIC; prints "ns_per_call X"
@@ -42,9 +51,12 @@ void sympy_step(const double *z, double *r);
 #elif defined(BENCH_KIND_API)
 #include "pam_ftc.h"
 typedef pam_ftc_real real;
-int BENCH_STEP(pam_ftc_state *st, const pam_ftc_gains *g, const pam_ftc_input *in, pam_ftc_output *out);
+/* The only two calls into the variant (generated: pam_ftc_set_gains, pam_ftc_step). */
+int BENCH_SET_GAINS(pam_ftc_state *st, const pam_ftc_gains *g);
+int BENCH_STEP(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *out);
 typedef char bench_layout_input[(sizeof(pam_ftc_input) == 5 * sizeof(real)) ? 1 : -1];
-typedef char bench_layout_state[(sizeof(pam_ftc_state) == 7 * sizeof(real)) ? 1 : -1];
+typedef char bench_layout_p_hat[(sizeof(((pam_ftc_state *)0)->p_hat) == 3 * sizeof(real)) ? 1 : -1];
+typedef char bench_layout_g_hat[(sizeof(((pam_ftc_state *)0)->g_hat) == 4 * sizeof(real)) ? 1 : -1];
 typedef char bench_layout_gains[(sizeof(pam_ftc_gains) == 8 * sizeof(real)) ? 1 : -1];
 #else
 #error "define BENCH_KIND_API, BENCH_KIND_CASADI or BENCH_KIND_SYMPY"
@@ -54,6 +66,11 @@ typedef char bench_layout_gains[(sizeof(pam_ftc_gains) == 8 * sizeof(real)) ? 1 
 #define NZ 20     /* NREC, then lambda_s gamma0 gamma1 gamma2 h1 h2 eps_v ts */
 #define NRES 9    /* v s p_hat_next[3] g_hat_next[4] */
 #define SENTINEL 7777.0
+#if defined(BENCH_KIND_API)
+#define CASE_PASSES 2   /* cases: 0 from a fresh state, 1 after a runtime change of gains */
+#else
+#define CASE_PASSES 1
+#endif
 
 static volatile double sink;
 
@@ -117,23 +134,39 @@ static void ctx_init(bench_ctx *c)
 #endif
 }
 
-static void ctx_gains(bench_ctx *c, const real *gains)
+/* Set the gains of both slots (API kind: through set_gains, on the slot's state as it is);
+ * returns set_gains' status (0 for the other kinds). */
+static int ctx_gains(bench_ctx *c, const real *gains)
 {
-    int k;
+    int k, rc = 0;
     for (k = 0; k < 2; ++k) {
         memcpy(&c->slot[k].z[NREC], gains, 8 * sizeof(real));
 #if defined(BENCH_KIND_API)
         memcpy(&c->slot[k].g, gains, sizeof c->slot[k].g);
+        rc = BENCH_SET_GAINS(&c->slot[k].st, &c->slot[k].g);
 #endif
     }
+    return rc;
 }
 
-/* Copy one record into a slot's input buffers. */
+/* A slot's state as never set: zeroed, so that it holds no valid gains. */
+static void ctx_fresh(bench_slot *b)
+{
+#if defined(BENCH_KIND_API)
+    memset(&b->st, 0, sizeof b->st);
+#else
+    (void)b;
+#endif
+}
+
+/* Copy one record into a slot's input buffers (API kind: the inputs and the estimates; the
+ * gains' constants in the state are kept). */
 static inline void ctx_load(bench_slot *b, const real *rec)
 {
 #if defined(BENCH_KIND_API)
     memcpy(&b->in, rec, sizeof b->in);
-    memcpy(&b->st, rec + 5, sizeof b->st);
+    memcpy(b->st.p_hat, rec + 5, sizeof b->st.p_hat);
+    memcpy(b->st.g_hat, rec + 8, sizeof b->st.g_hat);
 #else
     memcpy(b->z, rec, NREC * sizeof(real));
 #endif
@@ -145,7 +178,7 @@ static inline int ctx_call(bench_ctx *c, bench_slot *b)
 {
 #if defined(BENCH_KIND_API)
     (void)c;
-    return BENCH_STEP(&b->st, &b->g, &b->in, &b->out);
+    return BENCH_STEP(&b->st, &b->in, &b->out);
 #elif defined(BENCH_KIND_CASADI)
     return pam_ftc_step(b->arg, b->res, c->iw, c->w, 0);
 #else
@@ -160,7 +193,8 @@ static inline void ctx_results(bench_slot *b)
 #if defined(BENCH_KIND_API)
     b->r[0] = b->out.v;
     b->r[1] = b->out.s;
-    memcpy(&b->r[2], &b->st, sizeof b->st);
+    memcpy(&b->r[2], b->st.p_hat, sizeof b->st.p_hat);
+    memcpy(&b->r[5], b->st.g_hat, sizeof b->st.g_hat);
 #else
     (void)b;
 #endif
@@ -239,33 +273,45 @@ int main(int argc, char **argv)
     if (strcmp(mode, "cases") == 0) {
         real *cases;
         FILE *f = fopen(argv[3], "wb");
+        int pass;
         if (count != 1 + n * NZ || f == NULL || n == 0) {
             fprintf(stderr, "bad cases file or output\n");
             return 3;
         }
         cases = to_real(raw + 1, n * NZ);
-        for (i = 0; i < n; ++i) {
-            int rc;
-            ctx_gains(c, cases + i * NZ + NREC);
-            ctx_load(b0, cases + i * NZ);
+        for (pass = 0; pass < CASE_PASSES; ++pass) {
+            for (i = 0; i < n; ++i) {
+                int rc;
+                ctx_fresh(&c->slot[0]);
+                ctx_fresh(&c->slot[1]);
+                if (pass == 1) {
+                    (void)ctx_gains(c, cases + NREC);
+                }
+                (void)ctx_gains(c, cases + i * NZ + NREC);
+                ctx_load(b0, cases + i * NZ);
 #if defined(BENCH_KIND_API)
-            b0->out.v = (real)SENTINEL;
-            b0->out.s = (real)SENTINEL;
+                b0->out.v = (real)SENTINEL;
+                b0->out.s = (real)SENTINEL;
 #endif
-            rc = ctx_call(c, b0);
-            write_result(f, rc, b0);
+                rc = ctx_call(c, b0);
+                write_result(f, rc, b0);
+            }
         }
 #if defined(BENCH_KIND_API)
         {
             int k;
-            for (k = 0; k < 4; ++k) {   /* st, g, in, out NULL in turn */
+            for (k = 0; k < 5; ++k) {   /* step: st, in, out NULL in turn; set_gains: st, g NULL */
                 int rc;
-                ctx_gains(c, cases + NREC);
+                ctx_fresh(b0);
+                (void)ctx_gains(c, cases + NREC);         /* the first case's gains, in b0->g too */
                 ctx_load(b0, cases);
                 b0->out.v = (real)SENTINEL;
                 b0->out.s = (real)SENTINEL;
-                rc = BENCH_STEP(k == 0 ? NULL : &b0->st, k == 1 ? NULL : &b0->g, k == 2 ? NULL : &b0->in,
-                                k == 3 ? NULL : &b0->out);
+                if (k < 3) {
+                    rc = BENCH_STEP(k == 0 ? NULL : &b0->st, k == 1 ? NULL : &b0->in, k == 2 ? NULL : &b0->out);
+                } else {
+                    rc = BENCH_SET_GAINS(k == 3 ? NULL : &b0->st, k == 4 ? NULL : &b0->g);
+                }
                 write_result(f, rc, b0);
             }
         }
@@ -281,7 +327,10 @@ int main(int argc, char **argv)
         }
         gains = to_real(raw + 1, 8);
         recs = to_real(raw + 9, n * NREC);
-        ctx_gains(c, gains);
+        if (ctx_gains(c, gains) != 0) {
+            fprintf(stderr, "the records' gains are refused by set_gains\n");
+            return 4;
+        }
         if (strcmp(mode, "check") == 0) {
             FILE *f = fopen(argv[3], "wb");
             if (f == NULL) {

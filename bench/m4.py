@@ -58,11 +58,40 @@ def m4_section(report: Path, params=None) -> dict:
             "note": None if sections else "no key matching instr|icount|cycle found"}
 
 
-def bench_m4(out: Path, params, trees: Trees, reps: int = 20) -> dict:
-    """Instructions per step on the emulated Cortex-M4 (QEMU -icount, firmware/ PIL harness) for the
-    generated single build and for the hand-written single baseline (bench/baseline/baseline.c with
-    the same portable tanh), both driven by the same closed-loop sequence (the params file's SIL
-    run) and cases (its gains)."""
+GOAL_M4_INSTRUCTIONS = 150.0   # issue 12 item 8: per step, median, full per-sample contract
+GOAL_RATIO = 1.05              # issue 12 item 8: generated / hand-written baseline, x86 and M4
+
+
+def shim_source(name: str, entry: str, out: Path, generated: Path) -> Path:
+    """A pam_ftc.c for the firmware's harnesses whose pam_ftc_set_gains and pam_ftc_step are
+    bench/baseline's bl_set_gains and ``entry``, beside the generated file's defaults; its
+    pam_ftc_init is the generated init (the params file's p_hat(0), G_hat(0)) followed by
+    bl_set_gains (the baseline's constants in k[] and its ready mark)."""
+    baseline_c = BENCH / "baseline" / "baseline.c"
+    path = out / f"{name}_src" / "pam_ftc.c"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy(generated / "pam_ftc.h", path.parent / "pam_ftc.h")
+    renamed = ("pam_ftc_init", "pam_ftc_set_gains", "pam_ftc_step")
+    path.write_text(
+        f"/* bench/baseline {entry} as pam_ftc_step, bl_set_gains as pam_ftc_set_gains, beside the generated\n"
+        " * defaults and init (bench only; python -m bench, bench/m4.py) */\n"
+        + "".join(f"#define {f} {f}_generated\n" for f in renamed)
+        + f"#include \"{generated / 'pam_ftc.c'}\"\n"
+        + "".join(f"#undef {f}\n" for f in renamed)
+        + "#define BL_SINGLE 1\n#define bl_set_gains pam_ftc_set_gains\n"
+        + f"#define {entry} pam_ftc_step\n#include \"{baseline_c}\"\n\n"
+        "int pam_ftc_init(pam_ftc_state *st, const pam_ftc_gains *g)\n{\n"
+        "    int rc = pam_ftc_init_generated(st, g);\n"
+        "    return (rc == PAM_FTC_OK) ? pam_ftc_set_gains(st, g) : rc;\n}\n")
+    return path
+
+
+def bench_m4(out: Path, params, trees: Trees, reps: int = 40) -> dict:
+    """Instructions per step on the emulated Cortex-M4F (QEMU -icount, firmware/ PIL harness: the
+    median over the params file's SIL sequence, each step timed ``reps`` times) for the generated
+    single build and for the hand-written single baseline (bench/baseline/baseline.c with the same
+    portable tanh; its arithmetic alone, bl_step_noval, as the no-checks floor), all with the gains
+    set once by the set-gains call and the step doing the full per-sample contract."""
     from firmware import tools as fw_tools
     from firmware.pil import pil
     try:
@@ -70,37 +99,26 @@ def bench_m4(out: Path, params, trees: Trees, reps: int = 20) -> dict:
     except fw_tools.MissingTool as exc:   # says what to install
         return {"present": False, "note": f"Cortex-M4 tools missing ({exc})"}
     GEN_SINGLE = trees.single   # noqa: N806 (the params file's single tree)
-
-    def shim(name: str, entry: str, source: Path, defines: str = "") -> Path:
-        """pam_ftc.c whose pam_ftc_step is `entry` of `source`, beside the generated init/defaults."""
-        path = out / f"{name}_src" / "pam_ftc.c"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy(GEN_SINGLE / "pam_ftc.h", path.parent / "pam_ftc.h")
-        path.write_text(f"/* {entry} as pam_ftc_step, beside the generated init/defaults (bench only) */\n"
-                        "#define pam_ftc_step pam_ftc_step_generated\n"
-                        f"#include \"{GEN_SINGLE / 'pam_ftc.c'}\"\n#undef pam_ftc_step\n"
-                        f"{defines}#define {entry} pam_ftc_step\n#include \"{source}\"\n")
-        return path
-    baseline, baseline_c = "#define BL_SINGLE 1\n", ROOT / "bench" / "baseline" / "baseline.c"
     variants = (("generated_single", GEN_SINGLE / "pam_ftc.c"),
-                ("baseline_single", shim("baseline_single", "bl_step", baseline_c, baseline)),
-                ("generated_single_core", shim("generated_single_core", "bench_gen_core_step", BENCH / "gen_core.c",
-                                               "#define BENCH_GEN_CORE_INCLUDED_ALREADY 1\n")),
-                ("baseline_single_noval", shim("baseline_single_noval", "bl_step_noval", baseline_c, baseline)))
+                ("baseline_single", shim_source("baseline_single", "bl_step", out, GEN_SINGLE)),
+                ("baseline_single_noval", shim_source("baseline_single_noval", "bl_step_noval", out, GEN_SINGLE)))
     res = {"present": True, "reps": reps,
+           "method": "firmware.pil: SysTick under QEMU -icount shift=0 (1 tick = 40 instructions), each step of "
+                     "the sequence repeated reps times from the same state, loop overhead subtracted; "
+                     "median over the sequence",
            "variants": {"generated_single": f"{os.path.relpath(GEN_SINGLE, ROOT)} pam_ftc_step (full contract)",
                         "baseline_single": "bench/baseline bl_step (full contract)",
-                        "generated_single_core": "generated numeric core alone, no checks (bench/gen_core.c)",
-                        "baseline_single_noval": "bench/baseline bl_step_noval, no checks"}}
+                        "baseline_single_noval": "bench/baseline bl_step_noval, no checks (the floor)"},
+           "dropped": {"generated_single_core": "the generated file no longer has a separate numeric core "
+                                                "(pam_ftc_core): see bench/variants.py DROPPED"}}
     for name, src in variants:
         rep = pil(out / name, params, source=src, reps=reps, trace_steps=0)
         ins = rep.get("instructions", {})
         res[name] = {k: ins.get(k) for k in ("median", "max", "min", "mean")}
         res[name]["bit_identical_with_x86"] = rep.get("bit_identical")
+        res[name]["rc_identical_with_x86"] = rep.get("rc_identical")
     g, b = res["generated_single"]["median"], res["baseline_single"]["median"]
     res["ratio_median"] = g / b if g and b else None
-    gc, bc = res["generated_single_core"]["median"], res["baseline_single_noval"]["median"]
-    res["ratio_median_core"] = gc / bc if gc and bc else None
     return res
 
 
@@ -108,12 +126,11 @@ def m4_targets(m4: dict) -> list[dict]:
     if not m4.get("present") or "generated_single" not in m4:
         return []
     g, b = m4["generated_single"]["median"], m4["baseline_single"]["median"]
-    return [{"target": "gen_single M4 instructions <= 1.10 x baseline_single (Cortex-M4, QEMU icount)",
-             "value": g / b, "goal": 1.10, "met": g / b <= 1.10, "detail": f"median {g:.1f} vs {b:.1f}"},
-            {"target": "gen_single <= 150 instructions per step on the M4, tanh included", "value": g,
-             "goal": 150.0, "met": g <= 150, "detail": f"median {g:.1f}, max {m4['generated_single']['max']:.1f}"}
-            ] + ([{"target": "gen_single_core (no checks) <= 150 instructions per step on the M4, tanh included",
-                   "value": m4["generated_single_core"]["median"], "goal": 150.0,
-                   "met": m4["generated_single_core"]["median"] <= 150,
-                   "detail": f"median {m4['generated_single_core']['median']:.1f} vs baseline_single_noval "
-                             f"{m4['baseline_single_noval']['median']:.1f}"}] if "generated_single_core" in m4 else [])
+    return [{"target": f"gen_single <= {GOAL_M4_INSTRUCTIONS:.0f} instructions per step on the M4F (QEMU icount, "
+                       "median, full per-sample contract, tanh included)", "value": g,
+             "goal": GOAL_M4_INSTRUCTIONS, "met": g <= GOAL_M4_INSTRUCTIONS,
+             "detail": f"median {g:.1f}, max {m4['generated_single']['max']:.1f}; baseline_single_noval (no checks) "
+                       f"{m4['baseline_single_noval']['median']:.1f}"},
+            {"target": f"gen_single M4F instructions <= {GOAL_RATIO} x baseline_single (QEMU icount, median)",
+             "value": g / b, "goal": GOAL_RATIO, "met": g / b <= GOAL_RATIO,
+             "detail": f"median {g:.1f} vs {b:.1f}"}]

@@ -67,6 +67,8 @@ def make_cases(gains: np.ndarray, rec: np.ndarray) -> np.ndarray:
     cases += [with_(i0=1e160), with_(i1=-1e160), with_(i5=1e308, i1=1e3), with_(i10=1e300, i0=1e10),
               with_(i0=1e20), with_(i1=3e19), with_(i10=1e38, i0=1e5)]
     cases += [with_(i0=1e200), with_(i12=1e200), with_(i5=1e200)]   # large but finite results in double
+    # valid gains whose products (the constants set_gains precomputes: gamma1*ts, gamma2*ts*h2) overflow
+    cases += [with_(i14=1e200, i19=1e200), with_(i15=1e30, i19=1e30), with_(i15=1e20, i17=1e20, i19=1e10)]
     cases += [np.concatenate((r, gains)) for r in rec[:: max(1, len(rec) // 16)]]   # ordinary samples
     rng = np.random.default_rng(20260)
     specials = np.array([math.nan, math.inf, -math.inf, 0.0, -1.0])
@@ -141,8 +143,10 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 def compare_cases(name: str, got: np.ndarray, ref: np.ndarray, cases: np.ndarray, precision: str) -> dict:
-    """A validating variant against the generated code on the invalid cases: same status codes; on an
-    error, outputs and state bit for bit (0/0 or untouched); on success, the outputs within tolerance."""
+    """A validating variant against the generated code on the invalid cases (bench/harness.c cases:
+    each case from a fresh state, then each after a runtime change of gains, then the NULL-pointer
+    calls): same status codes; on an error, outputs and state bit for bit (0/0 or untouched); on
+    success, the outputs within tolerance."""
     mism = []
     n = len(cases)
     for i in range(len(ref)):
@@ -159,5 +163,7 @@ def compare_cases(name: str, got: np.ndarray, ref: np.ndarray, cases: np.ndarray
     codes = {}
     for rc in ref[:, 0].astype(int):
         codes[str(rc)] = codes.get(str(rc), 0) + 1
-    return {"n_cases": int(len(ref)), "n_null_pointer_cases": int(len(ref)) - n, "status_codes_of_generated": codes,
+    return {"n_cases": int(len(ref)), "n_fresh_state_cases": n, "n_runtime_change_cases": n,
+            "n_null_pointer_cases": int(len(ref)) - 2 * n, "status_codes_of_generated": codes,
+            "bitwise_identical": _same_bits(got, ref),
             "mismatches": mism[:20], "n_mismatches": len(mism), "ok": not mism}

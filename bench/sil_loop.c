@@ -7,8 +7,9 @@
  * carries the plant to t_k + ts. The same arithmetic as run_sil, without the Python around it.
  *
  * Usage: sil_loop N TS A W X1_0 X2_0 REPEATS OUT
- *   runs the N-step loop REPEATS times from pam_ftc_init, prints "seconds t1 t2 ..." (each repeat
- *   timed with CLOCK_MONOTONIC) and "x_final x1 x2"; OUT gets N x (x1, x2, v) of the first repeat.
+ *   runs the N-step loop REPEATS times from pam_ftc_init (the params file's gains, set once),
+ *   prints "seconds t1 t2 ..." (each repeat timed with CLOCK_MONOTONIC) and "x_final x1 x2";
+ *   OUT gets N x (x1, x2, v) of the first repeat.
  */
 #define _POSIX_C_SOURCE 199309L
 
@@ -75,7 +76,7 @@ int main(int argc, char **argv)
             in.yd = A * cos(w * t);
             in.yd_dot = -A * w * sin(w * t);
             in.yd_ddot = -A * w * w * cos(w * t);
-            if (pam_ftc_step(&st, &g, &in, &out) != PAM_FTC_OK) {
+            if (pam_ftc_step(&st, &in, &out) != PAM_FTC_OK) {
                 fprintf(stderr, "pam_ftc_step failed at k = %ld\n", k);
                 return 5;
             }

@@ -9,12 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import (BASELINE_LAW, CFLAGS, LAW_KEYS, LDFLAGS, LIBS, OUTPUT_NAMES, ROOT, TOL, Trees, _stats, law,
-                   law_label, log, rate)
+from .base import (BASELINE_LAW, CFLAGS, LAW_KEYS, LDFLAGS, LIBS, OUTPUT_NAMES, TOL, Trees, _stats, law,
+                   law_label, log, rate, shown)
 from .compile import _cc, build_variant, callgrind, defined_symbols, harness_outputs, time_once
 from .records import (_same_bits, compare_cases, componentwise_error, make_cases, make_probes, make_records,
                       normwise_error, oracle_outputs, oracle_variant, write_cases, write_records)
-from .variants import emit_casadi, emit_sympy, null_variant, variants
+from .variants import DROPPED, emit_casadi, emit_sympy, null_variant, variants
 
 
 class NothingToTime(Exception):
@@ -156,8 +156,8 @@ def bench_step(params, work: Path, calls: int, repeats: int, trees: Trees) -> di
         res[v.name] = {
             "description": v.description, "kind": v.kind, "precision": v.precision, "validates": v.validates,
             "entry": v.entry, "tanh": v.tanh, "match": v.match,
-            "sources": [str(Path(s).relative_to(ROOT)) if Path(s).is_relative_to(ROOT) and not
-                        Path(s).is_relative_to(work) else f"<work>/{Path(s).relative_to(work)}" for s in v.sources],
+            "sources": [f"<work>/{Path(s).relative_to(work)}" if Path(s).is_relative_to(work) else shown(s)
+                        for s in v.sources],
             "callgrind": cgres[v.name], "time": timing[v.name],
             "ratio_to_baseline": {"ir": ir / base_ir, "ns": ns / base_ns},
             "ratio_to_match": {"ir": ir / m_ir, "ns": ns / m_ns},
@@ -168,13 +168,14 @@ def bench_step(params, work: Path, calls: int, repeats: int, trees: Trees) -> di
                 "params_label": file_law, "baselines_label": base_law, "baselines_apply": baselines_apply,
                 "oracle": dict(zip(LAW_KEYS, o_law)), "constants": o_const,
                 "saturated_records": saturated},
-        "records": rec_desc, "n_contract_cases": int(len(cases)) + 4,
+        "records": rec_desc, "n_contract_cases": int(len(case_out["gen_double"])),
         "compiler": {"cc": _cc(), "cflags": list(CFLAGS), "ldflags": list(LDFLAGS), "libs": list(LIBS)},
         "callgrind_method": "valgrind --tool=callgrind --collect-atstart=no --toggle-collect=<entry>: "
                             "instructions inside the entry and its callees (libm tanh, sqrt) over one pass of "
                             "the records; ir_per_call = ir_total / calls",
         "casadi": casadi_info, "sympy": sympy_info,
         "variants": res,
+        "dropped_variants": DROPPED,
         "harness_overhead": {"callgrind_null_entry": cgres[NULL_VARIANT.name],
                              "ir_per_call_whole_loop": harness_ir,
                              "time": timing[NULL_VARIANT.name],
@@ -182,9 +183,9 @@ def bench_step(params, work: Path, calls: int, repeats: int, trees: Trees) -> di
                                      "accumulation); Ir/call counts only the entry function"},
         "agreement_all_ok": all_ok,
         "threshold_probes": {"note": "status codes (0 OK, 5 PAM_FTC_ERR_RANGE, 4 PAM_FTC_ERR_STATE) where an "
-                                     "intermediate overflows although the result is finite: the generated code "
-                                     "forms p_hat*gamma1*h1 before scaling by ts, so it reports RANGE once "
-                                     "|p_hat| > max/(gamma1*h1); not part of the agreement check",
+                                     "intermediate overflows although the result is finite (p_hat near the "
+                                     "largest float): each implementation decides by its own evaluation order; "
+                                     "not part of the agreement check",
                              "cases": threshold_probes},
         "seconds": time.perf_counter() - t_start,
     }

@@ -23,6 +23,17 @@ class Variant:
     description: str = ""
     tanh: str = "libm tanh"
     fixed_law: bool = False   # hand-written for BASELINE_LAW only, whatever the params file's law
+    set_gains: str = "pam_ftc_set_gains"   # api kind: the call that sets the gains, once, untimed
+
+
+# Dropped with the set-gains API (issue 12 item 8): the "gen_*_core" variants, which called the
+# generated file's static pam_ftc_core (its numeric core without any check). The generated step now
+# prints its tanh-free block once, inside pam_ftc_step, and has no separate core to call; what a
+# sample validates is down to one ready test and one isfinite of a sum, so "the generated arithmetic
+# without checks" would be a copy of the step written by bench, not the generated code.
+# baseline_*_noval (the hand-written arithmetic alone) remains the no-checks floor.
+DROPPED = {"gen_double_core": "the generated file no longer has a separate numeric core (pam_ftc_core)",
+           "gen_single_core": "the generated file no longer has a separate numeric core (pam_ftc_core)"}
 
 
 def variants(work: Path, trees: Trees) -> list[Variant]:
@@ -30,18 +41,15 @@ def variants(work: Path, trees: Trees) -> list[Variant]:
     bl = BENCH / "baseline" / "baseline.c"
     GEN_DOUBLE, GEN_SINGLE = trees.double, trees.single   # noqa: N806 (the params file's trees)
     dbl, sgl = os.path.relpath(GEN_DOUBLE, ROOT), os.path.relpath(GEN_SINGLE, ROOT)
+    base = {"fixed_law": True, "set_gains": "bl_set_gains"}
     return [
         Variant("gen_double", "api", "double", True, "pam_ftc_step", (GEN_DOUBLE / "pam_ftc.c",), (GEN_DOUBLE,),
                 match="baseline_double", description=f"{dbl} pam_ftc_step (the product)"),
-        Variant("gen_double_core", "api", "double", False, "bench_gen_core_step", (BENCH / "gen_core.c",),
-                (GEN_DOUBLE,), match="baseline_double_noval",
-                description=f"{dbl} numeric core alone (pam_ftc_core, no checks)"),
         Variant("baseline_double", "api", "double", True, "bl_step", (bl,), (GEN_DOUBLE,),
                 match="baseline_double", description="hand-written, full contract (bench/baseline/baseline.c)",
-                fixed_law=True),
+                **base),
         Variant("baseline_double_noval", "api", "double", False, "bl_step_noval", (bl,), (GEN_DOUBLE,),
-                match="baseline_double_noval", description="hand-written, arithmetic only, no checks",
-                fixed_law=True),
+                match="baseline_double_noval", description="hand-written, arithmetic only, no checks", **base),
         Variant("casadi_emitted", "casadi", "double", False, "pam_ftc_step", (work / "casadi" / "casadi_step.c",),
                 (work / "casadi",), match="baseline_double_noval",
                 description="CasADi f.generate() as emitted, pam_ftc_step(arg,res,iw,w,mem)"),
@@ -50,27 +58,23 @@ def variants(work: Path, trees: Trees) -> list[Variant]:
         Variant("gen_single", "api", "single", True, "pam_ftc_step", (GEN_SINGLE / "pam_ftc.c",), (GEN_SINGLE,),
                 match="baseline_single", description=f"{sgl} pam_ftc_step (the product)",
                 tanh="pam_ftc_tanhf (portable)"),
-        Variant("gen_single_core", "api", "single", False, "bench_gen_core_step", (BENCH / "gen_core.c",),
-                (GEN_SINGLE,), match="baseline_single_noval",
-                description=f"{sgl} numeric core alone (no checks)", tanh="pam_ftc_tanhf (portable)"),
         Variant("baseline_single", "api", "single", True, "bl_step", (bl,), (GEN_SINGLE,), ("BL_SINGLE",),
                 match="baseline_single", description="hand-written float, full contract, portable tanhf",
-                tanh="bl_tanhf: pam_ftc_tanhf's algorithm and constants", fixed_law=True),
+                tanh="bl_tanhf: pam_ftc_tanhf's algorithm and constants", **base),
         Variant("baseline_single_noval", "api", "single", False, "bl_step_noval", (bl,), (GEN_SINGLE,),
                 ("BL_SINGLE",), match="baseline_single_noval",
                 description="hand-written float, no checks, portable tanhf",
-                tanh="bl_tanhf: pam_ftc_tanhf's algorithm and constants", fixed_law=True),
+                tanh="bl_tanhf: pam_ftc_tanhf's algorithm and constants", **base),
         Variant("baseline_single_libm", "api", "single", True, "bl_step", (bl,), (GEN_SINGLE,),
                 ("BL_SINGLE", "BL_LIBM_TANHF"), match="baseline_single",
-                description="hand-written float, full contract, glibc tanhf", tanh="glibc tanhf",
-                fixed_law=True),
+                description="hand-written float, full contract, glibc tanhf", tanh="glibc tanhf", **base),
     ]
 
 
 def null_variant(trees: Trees) -> Variant:
     return Variant("harness_null", "api", "double", False, "bench_null_step", (BENCH / "null_step.c",),
-                   (trees.double,), description="empty step: the harness's own cost per call")
-
+                   (trees.double,), description="empty step: the harness's own cost per call",
+                   set_gains="bench_null_set_gains")
 
 
 def peer_constants(params) -> dict[str, float]:

@@ -19,9 +19,8 @@ def _tools_present():
     """The benchmark needs gcc and valgrind (make test installs them): a missing one fails, never skips."""
     assert shutil.which("valgrind") and shutil.which("gcc"), "the benchmark needs gcc and valgrind"
 
-STEP_VARIANTS = {"gen_double", "gen_double_core", "gen_single", "gen_single_core", "baseline_double",
-                 "baseline_double_noval", "baseline_single", "baseline_single_noval", "baseline_single_libm",
-                 "casadi_emitted", "sympy_cse"}
+STEP_VARIANTS = {"gen_double", "gen_single", "baseline_double", "baseline_double_noval", "baseline_single",
+                 "baseline_single_noval", "baseline_single_libm", "casadi_emitted", "sympy_cse"}
 LOOP_RUNS = {"sil", "sil_c", "casadi_rk4", "casadi_rk4_eval", "scipy_lsoda", "scipy_rk45"}
 
 
@@ -92,7 +91,36 @@ def test_all_variants_agree(runs):
         if v["validates"] and not name.startswith("gen_"):
             assert a["contract_cases"]["ok"] is True and a["contract_cases"]["n_mismatches"] == 0, name
             codes = a["contract_cases"]["status_codes_of_generated"]
-            assert {"0", "1", "2", "3", "4"} <= set(codes), codes   # every error path was exercised
+            assert {"0", "1", "2", "3", "4", "5"} <= set(codes), codes   # every error path was exercised
+            c = a["contract_cases"]
+            assert c["n_runtime_change_cases"] == c["n_fresh_state_cases"] > 250, c
+            assert c["n_null_pointer_cases"] == 5, c      # step: st, in, out; set_gains: st, g
+
+
+def test_baseline_has_the_generated_bits(runs):
+    """The hand-written baseline rounds in the generated code's order: with the same tanh (libm in
+    double, the portable tanhf in single) every output of every record is the same bit pattern,
+    and so is every row of the contract cases."""
+    step = runs[0]["step"]
+    for name in ("baseline_double", "baseline_single", "baseline_double_noval", "baseline_single_noval"):
+        assert step["variants"][name]["agreement"]["vs_generated"]["bitwise_identical"] is True, name
+    for name in ("baseline_double", "baseline_single"):
+        assert step["variants"][name]["agreement"]["contract_cases"]["bitwise_identical"] is True, name
+    assert step["variants"]["baseline_single_libm"]["agreement"]["vs_generated"]["bitwise_identical"] is False
+
+
+def test_cost_floor_x86(runs):
+    """Issue 12 item 8 on x86-64: the generated step costs at most 1.05 x the hand-written baseline
+    with the same contract and API, in callgrind instructions (deterministic; ns are reported only)."""
+    full = runs[0]
+    cf = full["cost_floor"]
+    for prec in ("double", "single"):
+        x = cf[f"x86_{prec}"]
+        assert x["ir_ratio"] == pytest.approx(x["ir_generated"] / x["ir_baseline"])
+        assert x["ir_ratio"] <= 1.05, (prec, x)
+    met = {t["target"]: t["met"] for t in full["targets"]}
+    assert met["gen_single instructions <= 1.05 x baseline_single (x86-64, callgrind Ir)"] is True
+    assert "Cost floor (issue 12 item 8" in runs[2]
 
 
 def test_callgrind_is_deterministic(runs):
@@ -134,6 +162,25 @@ def test_tools_m4_targets(runs):
     assert full["targets"]
     for t in full["targets"]:
         assert {"target", "value", "goal", "met", "detail"} <= set(t) and isinstance(t["met"], bool)
+
+
+def test_cost_floor_m4(tmp_path, paper_params):
+    """Issue 12 item 8 on the emulated Cortex-M4F: the generated single build's step, with the gains
+    set once and the full per-sample contract, takes at most 150 instructions (QEMU icount, median
+    over the closed-loop sequence); the baseline is measured the same way and the ratio reported."""
+    from bench import Trees, bench_m4, cost_floor, m4_targets
+    m4 = bench_m4(tmp_path / "m4", paper_params, Trees.of(paper_params), reps=40)
+    assert m4["present"] is True, m4.get("note")
+    for name in ("generated_single", "baseline_single", "baseline_single_noval"):
+        assert m4[name]["rc_identical_with_x86"] is True, (name, m4[name])
+        assert 0 < m4[name]["min"] <= m4[name]["median"] <= m4[name]["max"], (name, m4[name])
+    for name in ("generated_single", "baseline_single"):    # (unchecked NaNs differ in sign: not noval)
+        assert m4[name]["bit_identical_with_x86"] is True, (name, m4[name])
+    assert m4["baseline_single_noval"]["median"] < m4["baseline_single"]["median"]
+    assert m4["generated_single"]["median"] <= 150, m4["generated_single"]
+    assert m4["ratio_median"] == pytest.approx(m4["generated_single"]["median"] / m4["baseline_single"]["median"])
+    assert cost_floor(None, m4)["m4f_single"]["instructions_generated"] == m4["generated_single"]["median"]
+    assert {t["goal"] for t in m4_targets(m4)} == {150.0, 1.05}
 
 
 def test_m4_section_reads_any_instruction_keys(tmp_path):
@@ -210,7 +257,7 @@ def test_bench_refuses_bad_input(tmp_path):
 
 # ---------------------------------------------------------------- the issue-11 variants ----------
 
-GENERATED = {"gen_double", "gen_double_core", "gen_single", "gen_single_core", "casadi_emitted", "sympy_cse"}
+GENERATED = {"gen_double", "gen_single", "casadi_emitted", "sympy_cse"}
 
 
 @pytest.fixture(scope="module")
