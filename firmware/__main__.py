@@ -1,5 +1,5 @@
-"""CLI: python -m firmware {build,pil} [--params F]: the controller generated from a params file on
-the Cortex-M4F.
+"""CLI: python -m firmware {build,pil,table} [--params F]: the controller generated from a params
+file on the Cortex-M4F (and, in build's target matrix, the Cortex-M3 and the double build).
 
 Exit status: 0 success; 1 a step failed (compile error, QEMU crash, outputs not bit-identical);
 2 a required tool is missing, or the params file or an option is invalid (nothing written).
@@ -47,6 +47,9 @@ def parser() -> argparse.ArgumentParser:
     _common(b)
     b.add_argument("--no-paint", action="store_true", help="skip the stack-painting run on QEMU")
     b.add_argument("--no-run-example", action="store_true", help="do not run the example on QEMU")
+    b.add_argument("--no-matrix", action="store_true",
+                   help="skip the target matrix (Cortex-M4F -O2/-Os/-O0, Cortex-M3, the double build: "
+                        "sizes, stack, instructions per step); an earlier matrix is kept")
     from .inputs import CASES_MAX, SEQ_MAX, fixed_cases
     from .pil import REPS_MAX
     p = sub.add_parser("pil", help="processor-in-the-loop on QEMU vs x86, bit for bit", epilog=EPILOG,
@@ -75,6 +78,18 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--require-bit-exact", action=argparse.BooleanOptionalAction, default=True,
                    help="exit 1 unless every output is bit-identical to x86 (default: on)")
     p.add_argument("--json", action="store_true", help="print the report section as JSON")
+    p.add_argument("--no-contraction", action="store_true",
+                   help="skip the informational build with the compiler's default flags (gnu17, "
+                        "-ffp-contract=fast: FMAs) and its difference from x86")
+    t = sub.add_parser("table", help="the target matrix of report.json as a Markdown table",
+                       epilog="exit status: 0 printed; 1 no matrix for this params file in the report "
+                              "(run python -m firmware build); 2 an invalid params file or option",
+                       description="Print the target matrix that python -m firmware build wrote into "
+                                   "<out>/report.json as a Markdown table with its notes.")
+    t.add_argument("--params", type=Path, default=DEFAULT_PARAMS,
+                   help="params TOML file (default: params/paper.toml)")
+    t.add_argument("--out", type=Path, default=None,
+                   help="the build directory holding report.json (default as for build)")
     return ap
 
 
@@ -110,6 +125,8 @@ def prepare(args):
     check_options(args)
     params = load_checked(args.params)
     out = check_out(args.out if args.out is not None else out_for(params))
+    if args.command == "table":
+        return params, out, None
     if args.source is not None:
         if not args.source.is_file() or not (args.source.parent / "pam_ftc.h").is_file():
             raise UsageError(f"--source = {args.source}: not a C file with pam_ftc.h beside it")
@@ -119,21 +136,58 @@ def prepare(args):
     return params, out, source
 
 
+def table(out: Path, params) -> int:
+    """python -m firmware table: the report's matrix as Markdown on stdout."""
+    from .build import report_sha
+    from .table import markdown
+    path = out / "report.json"
+    try:
+        rows = json.loads(path.read_text()).get("matrix") if path.exists() else None
+    except (OSError, ValueError) as e:
+        rows = None
+        print(f"python -m firmware table: {path} is unreadable ({e})", file=sys.stderr)
+    if not rows or report_sha(rows) != params.sha256:
+        print(f"python -m firmware table: no target matrix for {params.path} in {path}: run "
+              f"python -m firmware build --params {params.path}", file=sys.stderr)
+        return 1
+    print(markdown(rows), end="")
+    return 0
+
+
+def run_build(args, out: Path, source: Path, params) -> int:
+    """python -m firmware build: the reference configuration in detail, then the target matrix."""
+    from .build import build, merge_report, print_build
+    from .matrix import double_source, matrix
+    from .table import console, notes
+    rep = build(out, source, params, paint=not args.no_paint, example=not args.no_run_example)
+    # a matrix of an earlier run would not describe these sources: dropped until this one is done
+    path = merge_report(out, "build", rep, drop=() if args.no_matrix else ("matrix",))
+    print_build(rep)
+    if not args.no_matrix:
+        rows = matrix(out, params, source, double_source(source))
+        path = merge_report(out, "matrix", rows)
+        print("\ntarget matrix (sizes and stack in bytes; instructions per step on QEMU):")
+        print(console(rows))
+        for n in notes(rows):
+            print(f"  {n}")
+    print(f"wrote {path}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     params, out, source = prepare(args)
+    if args.command == "table":
+        return table(out, params)
 
-    from .build import build, merge_report, print_build
+    from .build import merge_report
     try:
         if args.command == "build":
-            rep = build(out, source, params, paint=not args.no_paint, example=not args.no_run_example)
-            path = merge_report(out, "build", rep)
-            print_build(rep)
-            print(f"wrote {path}")
-            return 0
+            return run_build(args, out, source, params)
         from .pil import pil, print_pil
         rep = pil(out, params, source=source, n_cases=args.cases, seed=args.seed, reps=args.reps,
-                  timed=args.timed, seq_len=args.seq_len, runs=args.runs, timeout=args.timeout)
+                  timed=args.timed, seq_len=args.seq_len, runs=args.runs, timeout=args.timeout,
+                  contraction=not args.no_contraction)
         path = merge_report(out, "pil", rep)
         if args.json:
             print(json.dumps(rep, indent=2))

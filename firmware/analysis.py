@@ -183,19 +183,30 @@ def worst_stack(root: str, frame: dict[str, int | None], edges: dict[str, list[s
 # ---------------------------------------------------------------- link map ----------
 
 _MAP_SECTION = re.compile(r"^ (\.\S+)?\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)\s+(\S.*)$")
+_MAP_NAME = re.compile(r"^ (\.\S+)\s*$")          # a long input-section name, its numbers below
+_UNALLOCATED = (".debug", ".comment", ".ARM.attributes", ".stab", ".note", ".gnu.attributes")
 
 
 def map_origins(map_file: Path) -> list[tuple[int, int, str]]:
-    """Input sections of the link map: (address, size, file that provided it)."""
+    """Input sections of the link map that occupy memory: (address, size, file that provided it).
+    Debug and note sections, whose addresses start at 0 like the code's, are left out."""
     out = []
     lines = map_file.read_text().splitlines()
     try:
         start = next(i for i, l in enumerate(lines) if l.startswith("Linker script and memory map"))
     except StopIteration:
         return out
+    pending = None
     for line in lines[start:]:
+        m = _MAP_NAME.match(line)
+        if m:
+            pending = m.group(1)
+            continue
         m = _MAP_SECTION.match(line)
-        if m and int(m.group(3), 16) > 0 and not m.group(4).startswith(("load address", "*")):
+        name, pending = (m.group(1) or pending) if m else None, None
+        if not m or (name or "").startswith(_UNALLOCATED):
+            continue
+        if int(m.group(3), 16) > 0 and not m.group(4).startswith(("load address", "*")):
             out.append((int(m.group(2), 16), int(m.group(3), 16), m.group(4).strip()))
     return out
 
@@ -206,6 +217,31 @@ def origin_of(addr: int, sections: list[tuple[int, int, str]]) -> str:
         if a <= addr < a + n:
             return re.sub(r"^.*/", "", f)
     return "?"
+
+
+def linked_sections(elf: Path, symbols: list[str] = (), addresses: list[int] = ()) -> list[tuple[str, int]]:
+    """The input sections of the link (from elf's .map) that hold these symbols or addresses, each
+    once: (origin, bytes). Their sum is the memory they cost, without counting twice the entry
+    points that share one section (libgcc's __aeabi_dsub and __adddf3)."""
+    syms, sections = nm_symbols(elf), map_origins(elf.with_suffix(".map"))
+    wanted = [syms[n].addr & ~1 for n in symbols if n in syms] + list(addresses)
+    hit = {s: None for a in wanted for s in sections if s[0] <= a < s[0] + s[1]}
+    return [(re.sub(r"^.*/", "", f), n) for _, n, f in sorted(hit)]
+
+
+RAM = (0x20000000, 0x22000000)     # the MPS2 boards' SSRAM2/3 and PSRAM
+
+
+def data_references(f: Function) -> list[int]:
+    """RAM addresses in f's literal pool (.word): the data it reads or writes (e.g. newlib's
+    __errno and _impure_ptr)."""
+    out = []
+    for _, mnem, ops in f.insns:
+        if mnem == ".word" and re.fullmatch(r"0x[0-9a-f]+", ops):
+            a = int(ops, 16)
+            if RAM[0] <= a < RAM[1]:
+                out.append(a)
+    return out
 
 
 def library_of(origin: str) -> str:

@@ -53,6 +53,7 @@ def step_footprint(elf: Path, su: Path, ci: Path) -> dict:
                      "instructions": funcs[n].n_insns if n in funcs else None})
     own = sum(r["bytes"] for r in rows if r["library"] == "project")
     lib = sum(r["bytes"] for r in rows if r["library"] != "project")
+    lib_reach = [r["symbol"] for r in rows if r["called_by_step"] and r["library"] != "project"]
 
     # Stack, (1): -fstack-usage + -fcallgraph-info: exact for our functions, blind to libm.
     su_table = analysis.read_su(su)
@@ -67,6 +68,12 @@ def step_footprint(elf: Path, su: Path, ci: Path) -> dict:
     return {
         "symbols": rows,
         "text_bytes": {"pam_ftc": own, "libraries": lib, "total": own + lib},
+        # the link map's sections holding what the step reaches in the libraries: their code, and
+        # the data their literal pools point at (newlib's errno: _impure_ptr and its reent block)
+        "library_sections": [{"origin": o, "bytes": n} for o, n in
+                             analysis.linked_sections(elf, lib_reach)],
+        "library_data_sections": [{"origin": o, "bytes": n} for o, n in analysis.linked_sections(
+            elf, addresses=[a for f in lib_reach if f in funcs for a in analysis.data_references(funcs[f])])],
         "static_instructions": {"step_and_callees": sum(funcs[f].n_insns for f in reach),
                                 "per_function": {f: funcs[f].n_insns for f in reach}},
         "stack_su": {"bytes": su_bytes, "path": su_path, "functions": su_table,
@@ -85,11 +92,7 @@ def paint_stack(pil_elf: Path, folder: Path, params, timeout: float = 60) -> dic
     the random + hand-made cases with its gains) with the stack below pam_ftc_step painted; its
     high-water mark in bytes."""
     funcs = analysis.disassemble(pil_elf)
-    extra = set(analysis.callees(funcs["run_all"], funcs)) - {
-        "pam_ftc_gains_default", "pam_ftc_init", STEP}
-    if extra:
-        raise ToolError(f"pil_main.c's run_all calls {sorted(extra)} besides the controller: "
-                        "the painted stack would not be pam_ftc_step's alone")
+    check_painted_callees(funcs, pil_elf.parent / "obj")
     seq, cases = inputs.synthetic_sequence(params), inputs.pil_cases(params)
     inputs.write_inputs(folder, seq, cases, time=False, paint=True)
     p = qemu(pil_elf, folder, timeout)
@@ -100,6 +103,24 @@ def paint_stack(pil_elf: Path, folder: Path, params, timeout: float = 60) -> dic
             "steps": len(seq) + len(cases),
             "note": "high-water mark below the caller's stack pointer over every step of the probe "
                     "set, on the emulator; authoritative"}
+
+
+def check_painted_callees(funcs: dict, obj: Path) -> None:
+    """The painted region below pil_main.c's run_all is written by pam_ftc_step alone: run_all calls
+    nothing else but the controller's setup functions, and pam_ftc_set_gains (once per single-step
+    case) needs no more stack than pam_ftc_step's own frame, which every step uses."""
+    extra = set(analysis.callees(funcs["run_all"], funcs)) - {
+        "pam_ftc_gains_default", "pam_ftc_init", "pam_ftc_set_gains", STEP}
+    if extra:
+        raise ToolError(f"pil_main.c's run_all calls {sorted(extra)} besides the controller: "
+                        "the painted stack would not be pam_ftc_step's alone")
+    nodes, edges = analysis.read_ci(obj / "pam_ftc.ci")
+    if "pam_ftc_set_gains" in nodes and STEP in nodes:
+        setter, path, unknown = analysis.worst_stack("pam_ftc_set_gains", nodes, edges)
+        if unknown or nodes[STEP] is None or setter > nodes[STEP]:
+            raise ToolError(f"pam_ftc_set_gains needs {setter} B of stack ({' > '.join(path)}), more "
+                            f"than pam_ftc_step's own frame ({nodes[STEP]} B): the painted stack "
+                            "would not be pam_ftc_step's alone")
 
 
 def read_keyed(path: Path) -> dict[str, int]:
@@ -148,18 +169,29 @@ def build(out: Path, source: Path, params, paint: bool = True, example: bool = T
     return rep
 
 
-def merge_report(out: Path, section: str, data: dict) -> Path:
+def report_sha(section) -> str | None:
+    """The params file's SHA-256 a report section was computed for: a dict section's
+    params.sha256, or the one params_sha256 of every row of a list section (the matrix)."""
+    if isinstance(section, dict):
+        return section.get("params", {}).get("sha256")
+    if isinstance(section, list) and section and all(isinstance(r, dict) for r in section):
+        shas = {r.get("params_sha256") for r in section}
+        return shas.pop() if len(shas) == 1 else None
+    return None
+
+
+def merge_report(out: Path, section: str, data, drop: tuple[str, ...] = ()) -> Path:
     """Put one section into out/report.json (atomically); sections computed for another params
-    file (or unreadable) are dropped, so that a report never mixes two scenarios."""
+    file (or unreadable), and those named in drop, are dropped, so that a report never mixes two
+    scenarios."""
     from derivation.report import write_atomic
     path = out / "report.json"
     try:
         report = json.loads(path.read_text()) if path.exists() else {}
     except (OSError, ValueError):
         report = {}
-    sha = data.get("params", {}).get("sha256")
-    report = {k: v for k, v in report.items() if isinstance(v, dict)
-              and v.get("params", {}).get("sha256") == sha}
+    sha = report_sha(data)
+    report = {k: v for k, v in report.items() if k not in drop and report_sha(v) == sha}
     report[section] = data
     write_atomic({path: json.dumps(report, indent=2) + "\n"})
     return path

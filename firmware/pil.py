@@ -11,14 +11,15 @@ import numpy as np
 
 from . import analysis, inputs
 from .build import build_images, params_summary, read_keyed, summarize_icount
-from .tools import ToolError, qemu, qemu_command, require, run
+from .tools import M4F, Target, ToolError, qemu, qemu_command, require, run
 
 
 @dataclass
 class PilResult:
-    """The outputs of one run of the harness: per step the return code and 9 float bit patterns."""
-    seq: np.ndarray          # (N, 10) uint32
-    cases: np.ndarray        # (M, 10) uint32
+    """The outputs of one run of the harness: per step the return code and 9 bit patterns of the
+    build's real type (uint32 for float, uint64 for double)."""
+    seq: np.ndarray          # (N, 10) uint32 or uint64
+    cases: np.ndarray        # (M, 10) uint32 or uint64
     icount: dict | None      # target only
     stack: dict | None       # target only
     seconds: float
@@ -26,10 +27,16 @@ class PilResult:
 
 
 def read_results(path: Path) -> np.ndarray:
-    rows = [[int(w, 16) for w in line.split()] for line in path.read_text().splitlines() if line]
-    if any(len(r) != 10 for r in rows):
+    """A results file: uint32 rows for a float build (every word 8 hex digits), uint64 rows for a
+    double build (the 9 outputs 16 hex digits each)."""
+    lines = [line.split() for line in path.read_text().splitlines() if line]
+    if any(len(r) != 10 for r in lines):
         raise ToolError(f"{path}: malformed line (expected 10 hex words)")
-    return np.array(rows, dtype=np.uint32).reshape(-1, 10)
+    widths = {len(w) for r in lines for w in r[1:]}
+    if not widths <= {8} and widths != {16}:
+        raise ToolError(f"{path}: outputs of {sorted(widths)} hex digits (8 for float, 16 for double)")
+    dtype = np.uint64 if widths == {16} else np.uint32
+    return np.array([[int(w, 16) for w in r] for r in lines], dtype=dtype).reshape(-1, 10)
 
 
 def read_icount(path: Path) -> dict:
@@ -57,14 +64,14 @@ def stage(folder: Path, src: Path) -> None:
         (folder / name).unlink(missing_ok=True)
 
 
-def run_target(elf: Path, folder: Path, timeout: float) -> PilResult:
-    """The harness on the emulated M4 (cwd = folder); ToolError unless it exits 0."""
+def run_target(elf: Path, folder: Path, timeout: float, target: Target = M4F) -> PilResult:
+    """The harness on the emulated core (cwd = folder); ToolError unless it exits 0."""
     t0 = time.monotonic()
-    p = qemu(elf, folder, timeout)
+    p = qemu(elf, folder, timeout, target=target)
     dt = time.monotonic() - t0
     if p.returncode != 0:
         raise ToolError(f"the PIL run on QEMU failed (exit status {p.returncode}; "
-                        f"{' '.join(qemu_command(elf))}, cwd {folder}):\n{p.stdout}{p.stderr}")
+                        f"{' '.join(qemu_command(elf, target=target))}, cwd {folder}):\n{p.stdout}{p.stderr}")
     icount = read_icount(folder / inputs.ICOUNT_OUT) if (folder / inputs.ICOUNT_OUT).exists() else None
     stack = read_keyed(folder / inputs.STACK_OUT) if (folder / inputs.STACK_OUT).exists() else None
     return PilResult(read_results(folder / inputs.SEQ_OUT), read_results(folder / inputs.CASES_OUT),
@@ -164,15 +171,27 @@ def trace_check(elf: Path, folder: Path, source: Path, seq: np.ndarray, x86_seq:
 
 # ---------------------------------------------------------------- comparison ----------
 
-def ordered(bits: np.ndarray) -> np.ndarray:
-    """Float bit patterns mapped to integers whose difference is the distance in ulps
-    (+0 and -0 both map to 0)."""
-    b = bits.astype(np.int64)
-    return np.where(b & 0x80000000, -(b & 0x7FFFFFFF), b)
+def _layout(bits: np.ndarray) -> tuple[int, int, int]:
+    """(sign bit, exponent mask, mantissa mask) of float (uint32) or double (uint64) patterns."""
+    if bits.dtype == np.uint64:
+        return 1 << 63, 0x7FF0000000000000, 0x000FFFFFFFFFFFFF
+    return 1 << 31, 0x7F800000, 0x007FFFFF
+
+
+def ulp_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance in ulps between two arrays of bit patterns of one type, as uint64 (+0 and -0 are
+    0 apart; across zero the magnitudes add)."""
+    sign, _, _ = _layout(a)
+    a64, b64 = a.astype(np.uint64), b.astype(np.uint64)
+    sign, mag = np.uint64(sign), np.uint64(sign - 1)
+    ma, mb = a64 & mag, b64 & mag
+    same = (a64 & sign) == (b64 & sign)
+    return np.where(same, np.maximum(ma, mb) - np.minimum(ma, mb), ma + mb)
 
 
 def is_nan(bits: np.ndarray) -> np.ndarray:
-    return ((bits & 0x7F800000) == 0x7F800000) & ((bits & 0x007FFFFF) != 0)
+    _, exp, man = _layout(bits)
+    return ((bits & exp) == exp) & ((bits & man) != 0)
 
 
 def compare(m4: np.ndarray, x86: np.ndarray, *, first_rows: int = 10) -> dict:
@@ -184,7 +203,7 @@ def compare(m4: np.ndarray, x86: np.ndarray, *, first_rows: int = 10) -> dict:
     a, b = m4[:, 1:], x86[:, 1:]
     diff = a != b
     nan = is_nan(a) | is_nan(b)
-    ulp = np.abs(ordered(a) - ordered(b))
+    ulp = ulp_distance(a, b)
     per_output = {}
     for j, name in enumerate(inputs.OUTPUTS):
         d = diff[:, j]
@@ -262,8 +281,10 @@ def make_inputs(folder: Path, params, *, n_cases: int = 2000, seed: int = 202612
 
 def pil(out: Path, params, *, source: Path, n_cases: int = 2000, seed: int = 20261201,
         reps: int = 50, timed: int | None = None, seq_len: int | None = None, runs: int = 1,
-        timeout: float = 300, trace_steps: int = 4) -> dict:
-    """Build both harnesses, run them on the same inputs, compare; the "pil" report section."""
+        timeout: float = 300, trace_steps: int = 4, contraction: bool = False) -> dict:
+    """Build both harnesses, run them on the same inputs, compare; the "pil" report section. With
+    contraction, also the informational build with the compiler's default flags (FMAs), compared
+    with the same x86 results (firmware/contraction.py)."""
     if not 1 <= reps <= REPS_MAX:
         raise ValueError(f"reps must be in 1..{REPS_MAX} (SysTick's 24 bits hold 671 M instructions)")
     require(cross=True, qemu=True, native=True)
@@ -325,6 +346,9 @@ def pil(out: Path, params, *, source: Path, n_cases: int = 2000, seed: int = 202
             rep["instructions"]["trace_check"] = trace_check(
                 img["pil"], folder / "trace", source, seq, x86.seq, m4.icount["instructions"],
                 first=trace_steps, timeout=timeout)
+    if contraction:
+        from .contraction import contraction as host_defaults
+        rep["contraction"] = host_defaults(out / "contract", source, folder / "inputs", x86, timeout)
     return rep
 
 
@@ -373,3 +397,6 @@ def print_pil(rep: dict) -> None:
                   f"{t['trace_instructions']}; SysTick minus trace: {t['systick_minus_trace']}")
     if rep.get("stack_painted_bytes") is not None:
         print(f"  painted stack of pam_ftc_step over all steps: {rep['stack_painted_bytes']} bytes")
+    if "contraction" in rep:
+        from .contraction import print_contraction
+        print_contraction(rep["contraction"])

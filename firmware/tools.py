@@ -16,16 +16,15 @@ DEFAULT_OUT = ROOT / "build" / "firmware"
 CPU_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard")
 # -ffp-contract=off: no a*b + c -> FMA contraction, so the M4 and x86 round the same operations.
 OPT_FLAGS = ("-O2", "-std=c99", "-ffp-contract=off")
-# The controller under test: strict warnings, per-function stack usage and call graph, and
-# -fno-math-errno so that sqrtf becomes one vsqrt.f32 instead of a call that may set errno.
+# The controller under test: strict warnings, per-function stack usage and call graph (no
+# -fno-math-errno: the single build's sqrt is its own, one vsqrt.f32 on this FPU, under any flags).
 CONTROLLER_FLAGS = ("-Wall", "-Wextra", "-Werror", "-Wdouble-promotion", "-fstack-usage",
-                    "-fcallgraph-info=su", "-fno-math-errno")
+                    "-fcallgraph-info=su")
 HARNESS_FLAGS = ("-Wall", "-Wextra", "-Werror", "-fno-math-errno")
 LINK_FLAGS = ("--specs=nano.specs", "--specs=rdimon.specs", "-nostartfiles")
 NATIVE_FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror")
 
-QEMU_ARGS = ("-M", "mps2-an386", "-cpu", "cortex-m4",
-             "-semihosting-config", "enable=on,target=native",
+QEMU_ARGS = ("-semihosting-config", "enable=on,target=native",
              "-nographic", "-monitor", "none", "-serial", "none")
 # One instruction per virtual ns: SysTick (25 MHz) then ticks once per 40 instructions, exactly.
 ICOUNT_ARGS = ("-icount", "shift=0,align=off,sleep=off")
@@ -41,6 +40,22 @@ PACKAGES = {
     "gcc": "gcc",
 }
 CROSS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-nm", "arm-none-eabi-objdump")
+
+
+@dataclass(frozen=True)
+class Target:
+    """A core, its code-generation flags and the QEMU board that runs it. Both MPS2 boards have the
+    same memory map (an386.ld serves both) and a 25 MHz SysTick."""
+    name: str                       # for reports: "Cortex-M4F"
+    cpu_flags: tuple[str, ...]
+    machine: str                    # qemu-system-arm -M
+    cpu: str                        # qemu-system-arm -cpu
+    fpu: bool                       # single-precision FPU registers in use (hard-float ABI)
+
+
+M4F = Target("Cortex-M4F", CPU_FLAGS, "mps2-an386", "cortex-m4", True)
+# Cortex-M3: no FPU, so float and double are both software (libgcc's __aeabi_f* / __aeabi_d*).
+M3 = Target("Cortex-M3", ("-mcpu=cortex-m3", "-mthumb", "-mfloat-abi=soft"), "mps2-an385", "cortex-m3", False)
 
 
 class MissingTool(Exception):
@@ -133,17 +148,22 @@ class Build:
     out: Path
     source: Path                 # the controller's .c (its header beside it)
     commands: dict = field(default_factory=dict)   # object name -> its compile command
+    target: Target = M4F
+    opt: tuple[str, ...] = OPT_FLAGS     # -O, -std, -ffp-contract of every object unless cc says
 
     @property
     def obj(self) -> Path:
         return self.out / "obj"
 
-    def cc(self, src: Path, flags: tuple[str, ...], name: str | None = None) -> Path:
-        """Cross-compile one C file into obj/; returns the object's path."""
+    def cc(self, src: Path, flags: tuple[str, ...], name: str | None = None,
+           opt: tuple[str, ...] | None = None) -> Path:
+        """Cross-compile one C file into obj/ (opt: instead of the build's -O/-std/-ffp-contract
+        flags); returns the object's path."""
         self.obj.mkdir(parents=True, exist_ok=True)
         o = self.obj / ((name or src.stem) + ".o")
         # -fstack-usage / -fcallgraph-info name their .su / .ci after the object (-o), in obj/.
-        cmd = ["arm-none-eabi-gcc", *CPU_FLAGS, *OPT_FLAGS, *flags, f"-I{self.source.parent}",
+        cmd = ["arm-none-eabi-gcc", *self.target.cpu_flags, *(self.opt if opt is None else opt),
+               *flags, f"-I{self.source.parent}",
                f"-I{SRC}", "-c", src, "-o", o]
         self.commands[o.stem] = " ".join(map(str, cmd))
         run(cmd, cwd=self.obj)
@@ -158,13 +178,13 @@ class Build:
     def link(self, name: str, objs: list[Path]) -> Path:
         """Link an ELF for the AN386 (newlib nano + rdimon, our startup and linker script)."""
         elf = self.out / f"{name}.elf"
-        run(["arm-none-eabi-gcc", *CPU_FLAGS, *LINK_FLAGS, "-T", SRC / "an386.ld",
+        run(["arm-none-eabi-gcc", *self.target.cpu_flags, *LINK_FLAGS, "-T", SRC / "an386.ld",
              f"-Wl,-Map={self.out / (name + '.map')}", "-Wl,--gc-sections", *objs, "-lm", "-o", elf])
         return elf
 
-    def native_pil(self) -> Path:
+    def native_pil(self, name: str = "pil_x86") -> Path:
         """pil_main.c + the controller built for the host (x86-64) with gcc."""
-        exe = self.out / "pil_x86"
+        exe = self.out / name
         self.out.mkdir(parents=True, exist_ok=True)
         run(["gcc", *NATIVE_FLAGS, f"-I{self.source.parent}", SRC / "pil_main.c", self.source,
              "-lm", "-o", exe])
@@ -177,16 +197,17 @@ def compile_commands() -> dict:
             "harness": list(HARNESS_FLAGS), "link": list(LINK_FLAGS), "native": list(NATIVE_FLAGS)}
 
 
-def qemu_command(elf: Path, icount: bool = True, extra: tuple[str, ...] = ()) -> list[str]:
-    return ["qemu-system-arm", *QEMU_ARGS, *(ICOUNT_ARGS if icount else ()), *extra,
-            "-kernel", str(elf)]
+def qemu_command(elf: Path, icount: bool = True, extra: tuple[str, ...] = (),
+                 target: Target = M4F) -> list[str]:
+    return ["qemu-system-arm", "-M", target.machine, "-cpu", target.cpu, *QEMU_ARGS,
+            *(ICOUNT_ARGS if icount else ()), *extra, "-kernel", str(elf)]
 
 
 def qemu(elf: Path, cwd: Path, timeout: float, icount: bool = True,
-         extra: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
-    """Run an ELF on QEMU's mps2-an386 with semihosting file I/O on cwd; returns the finished
-    process (its exit status is the program's). ToolError on timeout."""
-    cmd = qemu_command(elf, icount, extra)
+         extra: tuple[str, ...] = (), target: Target = M4F) -> subprocess.CompletedProcess:
+    """Run an ELF on the target's QEMU board (mps2-an386 for the M4F) with semihosting file I/O on
+    cwd; returns the finished process (its exit status is the program's). ToolError on timeout."""
+    cmd = qemu_command(elf, icount, extra, target)
     try:
         return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired as e:

@@ -1,8 +1,10 @@
-"""The Cortex-M4F target (firmware/): cross build, sizes and stack, and processor-in-the-loop on
-QEMU's mps2-an386 against the same harness built for x86-64.
+"""The Cortex-M4F target (firmware/): cross build, sizes and stack, processor-in-the-loop on QEMU's
+mps2-an386 against the same harness built for x86-64, the target matrix (M4F, M3, both builds) and
+the informational host-default (FMA) build of make pil.
 
 Needs gcc-arm-none-eabi, libnewlib-arm-none-eabi, qemu-system-arm and gcc (`make test` installs them
-with apt); every test fails, with the install command, if one is missing. About 25 s.
+with apt); every test fails, with the install command, if one is missing. About 55 s (the target
+matrix of build, twice, is about half of it).
 """
 from __future__ import annotations
 
@@ -86,7 +88,7 @@ def test_build_controller_is_single_precision_on_the_m4(built):
     _, _, report = built
     names = [r["symbol"] for r in report["build"]["linked_step"]["symbols"] if r["called_by_step"]]
     assert not [n for n in names if n.startswith("__aeabi_d") or n in ("sqrt", "tanh", "fabs")], names
-    assert "sqrtf" not in names, "sqrtf should be one vsqrt.f32 under -fno-math-errno"
+    assert "sqrtf" not in names and "fabsf" not in names, "the single build has its own sqrt (vsqrt.f32) and |x|"
 
 
 def test_example_firmware_builds_and_runs(built):
@@ -106,11 +108,12 @@ def test_cmake_toolchain_builds_the_example(tmp_path):
                           f"-DCMAKE_TOOLCHAIN_FILE={SRC / 'toolchain-arm-none-eabi.cmake'}"],
                          capture_output=True, text=True, timeout=120, env=env)
     assert cfg.returncode == 0, cfg.stdout + cfg.stderr
-    # the toolchain gives the README's flags: -O2 (no CMake Release -O3), -fno-math-errno, and no
+    # the toolchain gives the README's flags: -O2 (no CMake Release -O3), -ffp-contract=off, nothing else
+    # the controller needs (no -fno-math-errno: the single build has no libm call to spare it), and no
     # specs imposed on the user's executables (the AN386 images add theirs)
     commands = json.loads((tmp_path / "compile_commands.json").read_text())
     ctl = [c["command"] for c in commands if c["file"].endswith("pam_ftc.c")]
-    assert ctl and all("-O2" in c and "-O3" not in c and "-fno-math-errno" in c and "-ffp-contract=off" in c
+    assert ctl and all("-O2" in c and "-O3" not in c and "-fno-math-errno" not in c and "-ffp-contract=off" in c
                        for c in ctl), ctl
     cache = (tmp_path / "CMakeCache.txt").read_text()
     linker = [line for line in cache.splitlines() if line.startswith("CMAKE_EXE_LINKER_FLAGS:")]
@@ -120,6 +123,149 @@ def test_cmake_toolchain_builds_the_example(tmp_path):
     assert bld.returncode == 0, bld.stdout + bld.stderr
     r = qemu(tmp_path / "example.elf", tmp_path, timeout=60, icount=False)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+# ---------------------------------------------------------------- target matrix ----------
+
+def matrix_rows(report) -> dict:
+    return {r["config"]: r for r in report["matrix"]}
+
+
+def test_matrix_has_a_row_per_configuration(built):
+    """`make firmware` measures every configuration of issue 12 item 5 and prints the table."""
+    from firmware.matrix import CONFIGS
+    p, out, report = built
+    assert p.returncode == 0, p.stdout + p.stderr
+    rows = report["matrix"]
+    assert [r["config"] for r in rows] == [c.key for c in CONFIGS]
+    assert {(r["core"], r["precision"], r["opt"]) for r in rows} == {
+        ("Cortex-M4F", "single", "-O2"), ("Cortex-M4F", "single", "-Os"), ("Cortex-M4F", "single", "-O0"),
+        ("Cortex-M3", "single", "-Os"), ("Cortex-M4F", "double", "-O2"), ("Cortex-M3", "double", "-Os")}
+    for r in rows:
+        assert r["params_sha256"] == report["build"]["params"]["sha256"]
+        assert r["source"].endswith(("c_f32/pam_ftc.c" if r["precision"] == "single" else "c/pam_ftc.c"))
+        flags = r["controller_flags"]
+        assert {"-std=c99", "-ffp-contract=off", "-ffreestanding", r["opt"]} <= set(flags), flags
+        assert "-fno-math-errno" not in flags
+        assert r["label"] in p.stdout        # the console table
+    assert "target matrix" in p.stdout and "insn median" in p.stdout
+
+
+def test_matrix_sizes_are_the_objects(built):
+    """text/data/bss are arm-none-eabi-size of each row's controller object, > 0 text, no mutable
+    state; the single build reaches no libm on either core (the M3 only libgcc's soft float), the
+    double build newlib's tanh and sqrt."""
+    from firmware import analysis
+    _, out, report = built
+    for key, r in matrix_rows(report).items():
+        assert r["text_bytes"] > 0 and r["data_bytes"] == 0 and r["bss_bytes"] == 0, key
+        assert analysis.object_size(out / "matrix" / key / "obj" / "pam_ftc.o") == {
+            "text": r["text_bytes"], "data": r["data_bytes"], "bss": r["bss_bytes"]}
+        libs = {f["library"] for f in r["library_functions"]}
+        names = {f["symbol"] for f in r["library_functions"]}
+        assert r["library_text_bytes"] == sum(x["bytes"] for x in r["library_text_sections"])
+        if r["precision"] == "single":
+            assert libs <= ({"libgcc"} if r["core"] == "Cortex-M3" else set()), (key, names)
+        else:
+            assert {"tanh", "sqrt"} <= names and r["library_text_bytes"] > 1000, (key, names)
+            # newlib's sqrt sets errno: __errno and its reent block come along (.data)
+            assert "__errno" in names and r["library_data_bytes"] > 0, key
+    rows = matrix_rows(report)
+    text = {k: r["text_bytes"] for k, r in rows.items()}
+    assert text["m4f-single-Os"] < text["m4f-single-O2"] < text["m4f-single-O0"]
+
+
+def test_matrix_stack_figures_add_up(built):
+    """The task's stack is the step's worst case + the caller's frame + the exception frame
+    (32 B or, with the FPU, 104 B, + 4 B alignment); the static step figure bounds the painted one."""
+    _, out, report = built
+    for key, r in matrix_rows(report).items():
+        step, caller, exc = r["stack_step_bytes"], r["stack_caller_bytes"], r["stack_exception_frame_bytes"]
+        assert step > 0 and caller > 0
+        assert exc == (108 if r["core"] == "Cortex-M4F" else 36), key
+        assert r["stack_task_bytes"] == step + caller + exc >= step
+        rtos = 100 if r["core"] == "Cortex-M4F" else 32        # r4-r11 (+ r14, s16-s31 on the M4F)
+        assert r["stack_task_freertos_bytes"] == r["stack_task_bytes"] + rtos
+        assert 0 < r["stack_step_painted_bytes"] <= step, key
+        assert r["stack_step_su_only_bytes"] <= step and r["stack_step_path"][0] == "pam_ftc_step"
+        # the caller's frame is main_example.c's main, as its .su says
+        su = (out / "matrix" / key / "obj" / "main_example.su").read_text()
+        assert any(line.split("\t")[0].endswith(":main") and line.split("\t")[1] == str(caller)
+                   for line in su.splitlines()), su
+    rows = matrix_rows(report)
+    assert rows["m4f-single-O0"]["stack_step_bytes"] > rows["m4f-single-O2"]["stack_step_bytes"]
+    # the double build's worst path runs through newlib's tanh
+    assert "tanh" in rows["m4f-double-O2"]["stack_step_path"]
+
+
+def test_matrix_instruction_counts_ordered_and_outputs_checked(built):
+    """Instructions per step over the closed loop: the M4F's FPU at -O2 is the cheapest of the
+    -O2/-O0 pair and of the cores; soft float on the M3 costs an order of magnitude more; the double
+    build (software double on both cores, libm's tanh) more again. The single rows are bit for bit
+    the x86 build; every row ran every step of the closed loop."""
+    _, out, report = built
+    rows = matrix_rows(report)
+    med = {k: r["instructions_per_step_median"] for k, r in rows.items()}
+    for k, r in rows.items():
+        assert 0 < r["instructions_per_step_min"] <= med[k] <= r["instructions_per_step_max"], k
+        pm = report["build"]["params"]
+        assert r["instructions_steps"] == round(pm["horizon"] / pm["ts"])
+        assert r["instructions_resolution"] == 40 / r["reps"]
+        if r["precision"] == "single":
+            assert r["x86_differing_outputs"] == 0 and r["x86_rc_mismatches"] == 0, k
+    assert med["m4f-single-O2"] < med["m4f-single-O0"]
+    assert med["m3-single-Os"] > 5 * max(med["m4f-single-O2"], med["m4f-single-Os"])
+    assert med["m4f-double-O2"] > med["m3-single-Os"] and med["m3-double-Os"] > med["m3-single-Os"]
+
+
+def test_matrix_instruction_counts_repeat_exactly(built, tmp_path):
+    """QEMU -icount makes the counts deterministic: the M4F -O2 row's image run again on its
+    inputs writes the same per-step counts and the same outputs."""
+    from firmware.pil import run_target, stage
+    _, out, report = built
+    row = out / "matrix" / "m4f-single-O2"
+    stage(tmp_path, row / "run")
+    run_target(row / "pil.elf", tmp_path, 120)
+    for name in ("pil_icount.txt", "pil_seq_out.txt", "pil_cases_out.txt"):
+        assert (tmp_path / name).read_text() == (row / "run" / name).read_text(), name
+
+
+def test_table_is_the_reports_matrix(built):
+    """python -m firmware table: the Markdown table of report.json's matrix, one line per row."""
+    _, out, report = built
+    p = firmware_cli("table", "--out", str(out))
+    assert p.returncode == 0, p.stderr
+    lines = [line for line in p.stdout.splitlines() if line.startswith("| Cortex")]
+    assert len(lines) == len(report["matrix"])
+    for line, r in zip(lines, report["matrix"]):
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        assert cells[0] == r["label"] and cells[1] == f"{r['text_bytes']:,}"
+        assert cells[9] == f"{r['stack_task_bytes']:,}"
+    assert "task stack B" in p.stdout and "instructions/step median" in p.stdout
+
+
+def test_table_without_a_matrix_exits_1(tmp_path):
+    p = firmware_cli("table", "--out", str(tmp_path))
+    assert p.returncode == 1 and "python -m firmware build" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_matrix_row_failure_is_a_clear_error(tmp_path):
+    """A configuration that does not build (here: an #error at -Os on the M4F only) stops build with
+    exit 1 and a message naming the row; the report keeps no matrix."""
+    import shutil as sh
+    tree = tmp_path / "tree"
+    for sub in ("c_f32", "c"):
+        sh.copytree(DEFAULT_SOURCE.parent.parent / sub, tree / sub)
+    src = tree / "c_f32" / "pam_ftc.c"
+    src.write_text(src.read_text() + "\n#if defined(__ARM_ARCH_7EM__) && defined(__OPTIMIZE_SIZE__)\n"
+                                     "#error no -Os today\n#endif\n")
+    out = tmp_path / "out"
+    p = firmware_cli("build", "--source", str(src), "--out", str(out), "--no-paint", "--no-run-example")
+    assert p.returncode == 1, p.stdout + p.stderr
+    assert "matrix row m4f-single-Os (Cortex-M4F single -Os) failed" in p.stderr, p.stderr
+    assert "no -Os today" in p.stderr and "Traceback" not in p.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert "build" in report and "matrix" not in report
 
 
 # ---------------------------------------------------------------- faults ----------
@@ -211,13 +357,60 @@ def test_pil_painted_stack_matches_build(built, pil_run):
     assert p["pil"]["stack_painted_bytes"] <= b["build"]["stack"]["disassembly"]["bytes"]
 
 
+# ---------------------------------------------------------------- contraction (issue 12 item 2) --
+
+def test_pil_reports_the_host_default_builds_difference(pil_run):
+    """make pil also builds the controller with the compiler's defaults (gnu17: -ffp-contract=fast)
+    and reports its difference from x86; the numbers are those of the run: the FMAs are in the
+    image's disassembly, the differences recomputed from the result files. pil still passes."""
+    from firmware.contraction import GROUPS, fma_count, summary
+    from firmware.pil import compare, read_results
+    p, out, report = pil_run
+    assert p.returncode == 0, p.stdout + p.stderr
+    c = report["pil"]["contraction"]
+    assert "-ffp-contract=off" not in c["flags"] and not any(f.startswith("-std") for f in c["flags"])
+    assert "-ffp-contract=off" not in c["compile_command"]
+    assert c["fma_instructions"] > 0
+    assert fma_count(out / "contract" / "pil_contract.elf") == c["fma_by_function"]
+    assert sum(c["fma_by_function"].values()) == c["fma_instructions"]
+    for part, name in (("sequence", "seq"), ("cases", "cases")):
+        mine = read_results(out / "contract" / "run" / f"pil_{name}_out.txt")
+        x86 = read_results(out / "pil" / "x86" / f"pil_{name}_out.txt")
+        again = summary(compare(mine, x86))
+        assert again == c[part], part
+        assert set(c[part]["max_ulp"]) == set(GROUPS)
+    # FMAs change the closed loop's estimates (the differences accumulate in the carried state)
+    assert c["sequence"]["differing_outputs"] > 0 and c["sequence"]["max_ulp"]["p_hat"] > 0
+    assert "FMAs in pam_ftc_*" in p.stdout and "host-default build" in p.stdout
+
+
+def test_compare_reads_double_results(tmp_path):
+    """The double build's results (16 hex digits per output): read as uint64, ulps of doubles."""
+    from firmware.pil import compare, read_results
+    one = np.float64(1.0).view(np.uint64)
+    line = "00000000 " + " ".join([f"{int(one):016x}"] * 9)
+    up = np.nextafter(1.0, 2.0).view(np.uint64)
+    (tmp_path / "a.txt").write_text(line + "\n" + line + "\n")
+    other = "00000000 " + " ".join([f"{int(up):016x}"] + [f"{int(one):016x}"] * 8)
+    (tmp_path / "b.txt").write_text(line + "\n" + other + "\n")
+    a, b = read_results(tmp_path / "a.txt"), read_results(tmp_path / "b.txt")
+    assert a.dtype == np.uint64 and a.shape == (2, 10)
+    c = compare(a, b)
+    assert c["differing_outputs"] == 1 and c["per_output"]["v"]["max_ulp"] == 1
+    neg, pos = np.float64(-1e-300).view(np.uint64), np.float64(1e-300).view(np.uint64)
+    from firmware.pil import ulp_distance
+    assert int(ulp_distance(np.array([neg]), np.array([pos]))[0]) == 2 * int(pos)
+
+
 # ---------------------------------------------------------------- CLI and comparison ----------
 
 def test_cli_help():
-    for cmd in ("build", "pil"):
+    for cmd in ("build", "pil", "table"):
         p = firmware_cli(cmd, "--help")
         assert p.returncode == 0 and "--out" in p.stdout
     assert "--require-bit-exact" in firmware_cli("pil", "--help").stdout
+    assert "--no-contraction" in firmware_cli("pil", "--help").stdout
+    assert "--no-matrix" in firmware_cli("build", "--help").stdout
 
 
 def test_missing_tool_exits_2_with_the_apt_command(tmp_path):
@@ -304,6 +497,21 @@ def test_scenario_pil_runs_the_files_loop_bit_identically(scenario):
     np.testing.assert_array_equal(cases[4200, 12:], np.float32([2, 10, 5, 5, 2, 2, 0.1, 0.002]))
 
 
+def test_scenario_matrix_uses_the_files_builds_and_loop(scenario):
+    """The matrix of another params file: both of its generated builds (build/<stem>/c_f32 and c),
+    its closed loop (horizon/ts = 1000 steps), its SHA-256 on every row."""
+    path, out, b, _, report = scenario
+    from derivation.params import load_params
+    sha = load_params(path).sha256
+    rows = report["matrix"]
+    assert len(rows) == 6 and all(r["params_sha256"] == sha for r in rows)
+    for r in rows:
+        sub = "c_f32" if r["precision"] == "single" else "c"
+        assert r["source"] == str(out.parent / sub / "pam_ftc.c")
+        assert r["instructions_steps"] == 1000
+    assert "target matrix" in b.stdout
+
+
 def test_scenario_example_gets_the_files_numbers(scenario):
     _, _, _, _, report = scenario
     b = report["build"]
@@ -354,9 +562,11 @@ def test_stack_probe_and_cases_follow_the_file(tmp_path):
 def test_out_option_is_honoured(scenario, tmp_path):
     path = scenario[0]
     out = tmp_path / "fw"
-    p = firmware_cli("build", "--params", str(path), "--out", str(out), "--no-paint", "--no-run-example")
+    p = firmware_cli("build", "--params", str(path), "--out", str(out), "--no-paint", "--no-run-example",
+                     "--no-matrix")
     assert p.returncode == 0, p.stdout + p.stderr
-    assert json.loads((out / "report.json").read_text())["build"]["params"]["ts"] == 0.002
+    report = json.loads((out / "report.json").read_text())
+    assert report["build"]["params"]["ts"] == 0.002 and "matrix" not in report
 
 
 def test_bad_params_exit_2_and_nothing_written(tmp_path):
@@ -395,7 +605,7 @@ def test_pil_option_out_of_range_exits_2(tmp_path, option):
 
 
 def test_help_documents_params_and_exit_codes():
-    for cmd in ("build", "pil"):
+    for cmd in ("build", "pil", "table"):
         p = firmware_cli(cmd, "--help")
         assert p.returncode == 0 and "--params" in p.stdout and "exit status" in p.stdout
 
@@ -406,7 +616,8 @@ def test_pil_sampled_saturated_bit_identical(tmp_path):
     """robust "sampled" + saturate = true on the paper's file: the variant's float C on the M4 is bit
     for bit the x86 build (300 random cases + the fixed ones, 2000 closed-loop steps); the step
     reaches newlib's fminf/fmaxf (exact IEEE operations, as glibc's); both regimes of the valve
-    limit (|v| = PAM_FTC_V_MAX and below) and of the widening (capped by eps_w and not) ran."""
+    limit (|v| = PAM_FTC_V_MAX and below) and of the widening (capped by eps_w and not) ran; the
+    step calls no library function (its min/max are the generated file's own)."""
     import oracle
     from codegen.emit import render_tree, write_tree
     from derivation.params import load_params
@@ -425,7 +636,7 @@ def test_pil_sampled_saturated_bit_identical(tmp_path):
     assert r["bit_identical"] and r["rc_identical"] and r["complete"], r["steps"]
     assert r["steps"]["sequence"] == 2000 and r["steps"]["cases"] == 300 + inputs.fixed_cases()
     reach = analysis.reachable("pam_ftc_step", analysis.disassemble(out / "pil.elf"))
-    assert {"fminf", "fmaxf"} <= set(reach), reach
+    assert all(f.startswith("pam_ftc_") for f in reach), reach
 
     prm = oracle.load(path)
     k = oracle.variant_constants(prm)

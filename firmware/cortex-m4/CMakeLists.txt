@@ -17,8 +17,9 @@ project(pam_ftc_cortex_m4 LANGUAGES C)
 set(PAM_FTC_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../../generated/c_f32" CACHE PATH
     "folder of the generated single-precision controller")
 add_subdirectory(${PAM_FTC_DIR} pam_ftc)
-# -fno-math-errno: sqrtf becomes one vsqrt.f32.
-target_compile_options(pam_ftc PRIVATE -fno-math-errno -Wall -Wextra -Wdouble-promotion)
+# The controller needs no -fno-math-errno (its own sqrt is vsqrt.f32 on the M4F, under any flags);
+# only warnings are added to what its CMakeLists.txt sets.
+target_compile_options(pam_ftc PRIVATE -Wall -Wextra -Wdouble-promotion)
 
 foreach(image example pil)
   if(image STREQUAL "example")
@@ -37,7 +38,7 @@ foreach(image example pil)
   endif()
   set_target_properties(${image} PROPERTIES SUFFIX ".elf" C_STANDARD 99 C_EXTENSIONS OFF)
   target_compile_options(${image} PRIVATE -Wall -Wextra -fno-math-errno)
-  target_link_libraries(${image} PRIVATE pam_ftc m)
+  target_link_libraries(${image} PRIVATE pam_ftc m)   # m: the example's cosf, sinf
   # the AN386 images link against newlib nano + semihosting (rdimon), with their own startup.c
   target_link_options(${image} PRIVATE --specs=nano.specs --specs=rdimon.specs -nostartfiles
                       -T${CMAKE_CURRENT_SOURCE_DIR}/an386.ld

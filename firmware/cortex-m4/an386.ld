@@ -1,10 +1,12 @@
 /*
  * an386.ld -- linker script for the Arm MPS2+ AN386 (Cortex-M4F) as QEMU models it
- * (qemu-system-arm -M mps2-an386):
+ * (qemu-system-arm -M mps2-an386), and for the AN385 (Cortex-M3, -M mps2-an385), whose map is the same:
  *     0x00000000  4 MB  ZBT SSRAM1: code and read-only data; QEMU's -kernel loads the ELF here,
  *                       the core reads SP and the reset vector from 0x0 (VTOR = 0)
  *     0x20000000  4 MB  ZBT SSRAM2/3: data, bss, heap (growing up) and the main stack (growing
  *                       down from the top)
+ *     0x21000000 16 MB  PSRAM: section .psram (NOLOAD, not zeroed by startup.c), for large buffers
+ *                       that a program writes before it reads them (the PIL harness's records)
  * Used with startup.c (vector table, reset handler) and newlib nano + rdimon (semihosting):
  *     --specs=nano.specs --specs=rdimon.specs -nostartfiles -T an386.ld
  * rdimon's _sbrk needs `end` (the heap grows from there towards the stack pointer).
@@ -13,6 +15,7 @@ MEMORY
 {
     CODE (rx)  : ORIGIN = 0x00000000, LENGTH = 4M
     RAM  (rwx) : ORIGIN = 0x20000000, LENGTH = 4M
+    PSRAM (rw) : ORIGIN = 0x21000000, LENGTH = 16M
 }
 
 ENTRY(Reset_Handler)
@@ -85,6 +88,12 @@ SECTIONS
     __stack_top = ORIGIN(RAM) + LENGTH(RAM);
     __stack_limit = __stack_top - __stack_size;
     ASSERT(end <= __stack_limit, "an386.ld: data + bss leave no room for the stack")
+
+    .psram (NOLOAD) :
+    {
+        . = ALIGN(8);
+        *(.psram .psram.*)
+    } > PSRAM
 
     /DISCARD/ : { *(.note.GNU-stack) }
 }

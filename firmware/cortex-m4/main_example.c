@@ -1,11 +1,15 @@
 /*
  * main_example.c -- how a firmware calls the generated controller (generated/c_f32/pam_ftc.h).
  *
- * A fixed-rate control loop: every sample period ts it reads the joint (angle, velocity), evaluates
- * the reference, calls pam_ftc_step() and applies the command. The hardware access is stubbed
- * (sensor_read, actuator_write, a crude plant model standing in for the joint) so that the
- * program builds and runs on QEMU's mps2-an386 with startup.c / an386.ld; replace the stubs with
- * the board's ADC/encoder and DAC/valve drivers.
+ * A fixed-rate control loop: pam_ftc_init() once (it validates the gains and derives their
+ * constants), then every sample period ts it reads the joint (angle, velocity), evaluates the
+ * reference, calls pam_ftc_step() and applies the command. Gains changed at run time would go
+ * through pam_ftc_set_gains(), which keeps the estimates (and keeps the old gains if it refuses).
+ * The hardware access is stubbed (sensor_read, actuator_write, a crude plant model standing in
+ * for the joint) so that the program builds and runs on QEMU's mps2-an386 with startup.c /
+ * an386.ld; replace the stubs with the board's ADC/encoder and DAC/valve drivers. The same file
+ * builds with the double controller (generated/c) and for the Cortex-M3 (mps2-an385): the target
+ * matrix of python -m firmware build takes the caller's stack frame from it.
  *
  * Timing: SysTick is programmed for one sample period and the loop polls its COUNTFLAG (no
  * interrupt). On a real board run the loop from the timer interrupt or an RTOS task instead, and
@@ -108,14 +112,14 @@ int main(void)
     int rc;
 
     pam_ftc_gains_default(&gains);        /* the params file's gains, incl. ts = sample period */
-    if (gains.ts != (PAM_EXAMPLE_TS)) {
+    if ((float)gains.ts != (PAM_EXAMPLE_TS)) {   /* (float): the double build's ts is a double */
         /* the controller was generated from another params file than this build's scenario */
         actuator_safe();
         printf("pam_ftc_gains_default: ts = %d us, the build's sample period %d us: not the same params file\n",
                (int)(1e6f * gains.ts), (int)(1e6f * (PAM_EXAMPLE_TS)));
         return 1;
     }
-    rc = pam_ftc_init(&state, &gains);    /* p_hat(0), G_hat(0) */
+    rc = pam_ftc_init(&state, &gains);    /* gains validated and derived once; p_hat(0), G_hat(0) */
     if (rc != PAM_FTC_OK) {
         /* PAM_FTC_ERR_GAINS: a configuration error, not a run-time event: never start. */
         actuator_safe();
@@ -139,7 +143,7 @@ int main(void)
         in.yd_dot = -a * w * sinf(w * t);
         in.yd_ddot = -a * w * w * cosf(w * t);
 
-        rc = pam_ftc_step(&state, &gains, &in, &out);
+        rc = pam_ftc_step(&state, &in, &out);
         switch (rc) {
         case PAM_FTC_OK:
             consecutive = 0u;
@@ -154,9 +158,10 @@ int main(void)
                                              restart the adaptation from p_hat(0), G_hat(0) */
             ++faults;
             ++consecutive;
-            (void)pam_ftc_init(&state, &gains);
+            (void)pam_ftc_init(&state, &gains);   /* the gains are still valid: cannot fail */
             break;
-        default:                          /* PAM_FTC_ERR_GAINS / _ARG: a programming error */
+        default:                          /* PAM_FTC_ERR_GAINS (no valid gains in the state) /
+                                             _ARG: a programming error */
             actuator_safe();
             printf("pam_ftc_step: unrecoverable error %d at sample %lu\n", rc, (unsigned long)k);
             return 1;

@@ -1,10 +1,13 @@
 /*
- * pil_main.c -- processor-in-the-loop harness for generated/c_f32/pam_ftc.c.
+ * pil_main.c -- processor-in-the-loop harness for the generated controller (pam_ftc.c, either
+ * precision: generated/c_f32 or generated/c).
  *
- * The same file builds for the Cortex-M4F (QEMU mps2-an386, semihosting stdio, with startup.c
- * and an386.ld) and natively (x86-64, gcc -O2 -std=c99 -ffp-contract=off); the Python driver
- * (python -m firmware pil) runs both on the same input files and compares the outputs bit for bit.
- * Everything under `#if defined(__arm__)` exists on the target only.
+ * The same file builds for the Cortex-M4F and the Cortex-M3 (QEMU mps2-an386 / mps2-an385,
+ * semihosting stdio, with startup.c and an386.ld) and natively (x86-64, gcc -O2 -std=c99
+ * -ffp-contract=off); the Python driver (python -m firmware pil, and the target matrix of
+ * python -m firmware build) runs both on the same input files and compares the outputs bit for
+ * bit. Everything under `#if defined(__arm__)` exists on the target only. Every call into the
+ * generated API is in one block below ("the controller's API").
  *
  * Files, all in the current directory (QEMU: -semihosting-config enable=on,target=native makes
  * newlib's rdimon fopen/fread/fwrite act on the host's working directory):
@@ -18,14 +21,17 @@
  *                         only the first T steps of the sequence; default all), "time 0|1",
  *                         "paint 0|1" (default 1 each)
  *   out  pil_seq_out.txt, pil_cases_out.txt
- *                         one line per step: 10 words of 8 hex digits -- the return code, then the
- *                         bit patterns of v, s, p_hat[0..2], g_hat[0..3] after the step
+ *                         one line per step: the return code (8 hex digits), then the bit patterns
+ *                         of v, s, p_hat[0..2], g_hat[0..3] after the step, each as 2*sizeof(real)
+ *                         hex digits (8 for float, 16 for double); words separated by one space
  *   out  pil_icount.txt   (target) instructions per pam_ftc_step for the sequence, measured with
  *                         SysTick under QEMU -icount shift=0 (1 tick = 40 instructions)
  *   out  pil_stack.txt    (target) stack high-water mark of pam_ftc_step (painted stack)
  * A summary goes to stdout. Exit status: 0 done; 3 an input file is missing or malformed;
  * 4 more records than the harness holds; 5 an output file could not be written; 6 the timing pass
  * did not reproduce the outputs of the first pass; 7 the painted stack region was exhausted.
+ * On the target the large arrays live in the boards' 16 MB PSRAM (section .psram of an386.ld):
+ * the double build's results would not fit beside the inputs in the 4 MB of SSRAM.
  */
 #include <stdint.h>
 #include <stdio.h>
@@ -38,27 +44,77 @@
 #define PIL_CASES_MAX 8192
 #define PIL_SEQ_REC   5
 #define PIL_CASE_REC  20
-#define PIL_RES_WORDS 10   /* rc, v, s, p_hat[3], g_hat[4] */
+#define PIL_RES_WORDS 10   /* rc, v, s, p_hat[3], g_hat[4]: each a bit pattern of up to 64 bits */
 
-static float seq_in[PIL_SEQ_MAX][PIL_SEQ_REC];
-static float cases_in[PIL_CASES_MAX][PIL_CASE_REC];
-static uint32_t seq_res[PIL_SEQ_MAX][PIL_RES_WORDS];
-static uint32_t cases_res[PIL_CASES_MAX][PIL_RES_WORDS];
+#if defined(__arm__)
+#define PIL_BIG __attribute__((section(".psram")))   /* not zeroed by startup.c: written before read */
+#else
+#define PIL_BIG
+#endif
+
+static float seq_in[PIL_SEQ_MAX][PIL_SEQ_REC] PIL_BIG;
+static float cases_in[PIL_CASES_MAX][PIL_CASE_REC] PIL_BIG;
+static uint64_t seq_res[PIL_SEQ_MAX][PIL_RES_WORDS] PIL_BIG;
+static uint64_t cases_res[PIL_CASES_MAX][PIL_RES_WORDS] PIL_BIG;
 static char io_buffer[1u << 16];
 
-/* Inlined into the step loops, so that on the target the loop calls nothing but pam_ftc_step
- * (the painted stack then measures pam_ftc_step alone). */
+/* Inlined into the step loops, so that on the target the loop calls nothing but the controller's
+ * functions (the painted stack then measures pam_ftc_step alone). */
 #define PIL_INLINE static inline __attribute__((always_inline))
 
-PIL_INLINE uint32_t bits_of(float x)
+/* ---------------------------------------------------------------- the controller's API ---------- */
+
+/* The closed loop's start: the params file's gains (validated, their constants derived, once),
+ * then the estimates p_hat(0), G_hat(0). */
+PIL_INLINE int pil_start(pam_ftc_state *st, pam_ftc_gains *g)
 {
-    uint32_t u;
-    memcpy(&u, &x, sizeof u);
+    pam_ftc_gains_default(g);
+    return pam_ftc_init(st, g);
+}
+
+/* One sample of the closed loop, with the gains set by pil_start (g is not used again). */
+PIL_INLINE int pil_step(pam_ftc_state *st, const pam_ftc_gains *g, const pam_ftc_input *in,
+                        pam_ftc_output *out)
+{
+    (void)g;
+    return pam_ftc_step(st, in, out);
+}
+
+/* One single-step case from arbitrary gains and estimates: set the gains, write the estimates,
+ * step. Gains that pam_ftc_set_gains refuses leave *st's previous gains in place, so the step is
+ * not taken: the answer is PAM_FTC_ERR_GAINS with the safe command, as pam_ftc_step gives for a
+ * state without valid gains. */
+PIL_INLINE int pil_case_step(pam_ftc_state *st, const pam_ftc_gains *g, const float *p_hat,
+                             const float *g_hat, const pam_ftc_input *in, pam_ftc_output *out)
+{
+    const int rc = pam_ftc_set_gains(st, g);
+    int i;
+    for (i = 0; i < PAM_FTC_N_P_HAT; ++i) {
+        st->p_hat[i] = p_hat[i];
+    }
+    for (i = 0; i < PAM_FTC_N_G_HAT; ++i) {
+        st->g_hat[i] = g_hat[i];
+    }
+    if (rc != PAM_FTC_OK) {
+        out->v = out->s = 0.0f;
+        return PAM_FTC_ERR_GAINS;
+    }
+    return pam_ftc_step(st, in, out);
+}
+
+/* ---------------------------------------------------------------- records ---------- */
+
+/* The bit pattern of a real (float or double) in the low bits of a 64-bit word (little endian,
+ * as both the Arm targets and x86-64 are). */
+PIL_INLINE uint64_t bits_of(pam_ftc_real x)
+{
+    uint64_t u = 0u;
+    memcpy(&u, &x, sizeof x);
     return u;
 }
 
-PIL_INLINE void record_result(uint32_t res[PIL_RES_WORDS], int rc, const pam_ftc_output *out,
-                          const pam_ftc_state *st)
+PIL_INLINE void record_result(uint64_t res[PIL_RES_WORDS], int rc, const pam_ftc_output *out,
+                              const pam_ftc_state *st)
 {
     int i;
     res[0] = (uint32_t)rc;
@@ -81,24 +137,16 @@ PIL_INLINE void input_of(pam_ftc_input *in, const float *r)
     in->yd_ddot = r[4];
 }
 
-PIL_INLINE void case_of(pam_ftc_input *in, pam_ftc_state *st, pam_ftc_gains *g, const float *r)
+PIL_INLINE void gains_of(pam_ftc_gains *g, const float *r)
 {
-    input_of(in, r);
-    st->p_hat[0] = r[5];
-    st->p_hat[1] = r[6];
-    st->p_hat[2] = r[7];
-    st->g_hat[0] = r[8];
-    st->g_hat[1] = r[9];
-    st->g_hat[2] = r[10];
-    st->g_hat[3] = r[11];
-    g->lambda_s = r[12];
-    g->gamma0 = r[13];
-    g->gamma1 = r[14];
-    g->gamma2 = r[15];
-    g->h1 = r[16];
-    g->h2 = r[17];
-    g->eps_v = r[18];
-    g->ts = r[19];
+    g->lambda_s = r[0];
+    g->gamma0 = r[1];
+    g->gamma1 = r[2];
+    g->gamma2 = r[3];
+    g->h1 = r[4];
+    g->h2 = r[5];
+    g->eps_v = r[6];
+    g->ts = r[7];
 }
 
 /* Read a whole file of float32 records; returns the record count or -1 (message printed). */
@@ -131,10 +179,11 @@ static long read_records(const char *name, float *dst, size_t rec_floats, size_t
     return (long)n;
 }
 
-static int write_results(const char *name, const uint32_t (*res)[PIL_RES_WORDS], long n)
+static int write_results(const char *name, const uint64_t (*res)[PIL_RES_WORDS], long n)
 {
     static const char hex[] = "0123456789abcdef";
-    char line[PIL_RES_WORDS * 9];
+    /* rc: 8 hex digits; each real: 2 * sizeof(pam_ftc_real); a space or the newline after each */
+    char line[9 + (PIL_RES_WORDS - 1) * (2 * sizeof(pam_ftc_real) + 1)];
     long k;
     int i, j;
     FILE *f = fopen(name, "w");
@@ -146,7 +195,8 @@ static int write_results(const char *name, const uint32_t (*res)[PIL_RES_WORDS],
     for (k = 0; k < n; ++k) {
         char *p = line;
         for (i = 0; i < PIL_RES_WORDS; ++i) {
-            for (j = 28; j >= 0; j -= 4) {
+            const int digits = i == 0 ? 8 : (int)(2 * sizeof(pam_ftc_real));
+            for (j = 4 * (digits - 1); j >= 0; j -= 4) {
                 *p++ = hex[(res[k][i] >> j) & 0xFu];
             }
             *p++ = (i + 1 < PIL_RES_WORDS) ? ' ' : '\n';
@@ -226,21 +276,22 @@ static __attribute__((noinline)) int run_all(long n_seq, long n_cases)
 #if defined(__arm__)
     run_all_sp = current_sp();
 #endif
-    pam_ftc_gains_default(&g);
-    rc = pam_ftc_init(&st, &g);
+    rc = pil_start(&st, &g);
     if (rc != PAM_FTC_OK) {
         return rc;
     }
     for (k = 0; k < n_seq; ++k) {
         input_of(&in, seq_in[k]);
         out.v = out.s = -1.0f;
-        rc = pam_ftc_step(&st, &g, &in, &out);
+        rc = pil_step(&st, &g, &in, &out);
         record_result(seq_res[k], rc, &out, &st);
     }
     for (k = 0; k < n_cases; ++k) {
-        case_of(&in, &st, &g, cases_in[k]);
+        const float *r = cases_in[k];
+        input_of(&in, r);
+        gains_of(&g, r + 12);
         out.v = out.s = -1.0f;
-        rc = pam_ftc_step(&st, &g, &in, &out);
+        rc = pil_case_step(&st, &g, r + 5, r + 8, &in, &out);
         record_result(cases_res[k], rc, &out, &st);
     }
     return PAM_FTC_OK;
@@ -259,7 +310,7 @@ static __attribute__((noinline)) int run_all(long n_seq, long n_cases)
 #define PIL_PAINT_WORDS 4096u     /* 16 KB below the caller's stack pointer */
 #define PIL_PAINT_PATTERN 0xC5A5A5C5u
 
-static uint32_t seq_ticks[PIL_SEQ_MAX];
+static uint32_t seq_ticks[PIL_SEQ_MAX] PIL_BIG;
 
 static inline uint32_t systick_now(void)
 {
@@ -289,7 +340,7 @@ static __attribute__((noinline)) uint32_t time_step(pam_ftc_state *st, const pam
     t0 = systick_now();
     for (r = 0; r < reps; ++r) {
         *st = saved;
-        c = pam_ftc_step(st, g, in, out);
+        c = pil_step(st, g, in, out);
     }
     t1 = systick_now();
     *rc = c;
@@ -376,7 +427,7 @@ static int timing_pass(long n_seq, const pil_config *cfg, long *n_timed, long *m
     pam_ftc_state st;
     pam_ftc_input in;
     pam_ftc_output out;
-    uint32_t res[PIL_RES_WORDS];
+    uint64_t res[PIL_RES_WORDS];
     uint32_t reps = (uint32_t)cfg->reps, ovh_sum = 0u, nop_ticks, i;
     long k, n = n_seq < (long)cfg->timed ? n_seq : (long)cfg->timed;
     int rc;
@@ -385,8 +436,7 @@ static int timing_pass(long n_seq, const pil_config *cfg, long *n_timed, long *m
 
     systick_start();
     nop_ticks = time_nops();
-    pam_ftc_gains_default(&g);
-    (void)pam_ftc_init(&st, &g);
+    (void)pil_start(&st, &g);
     input_of(&in, seq_in[0]);
     for (i = 0; i < PIL_OVERHEAD_RUNS; ++i) {
         ovh_sum += time_overhead(&st, &g, &in, &out, reps, &rc);
@@ -409,7 +459,7 @@ static int timing_pass(long n_seq, const pil_config *cfg, long *n_timed, long *m
         return 0;
     }
     setvbuf(f, io_buffer, _IOFBF, sizeof io_buffer);
-    fprintf(f, "# pam_ftc_step instructions on the Cortex-M4 (QEMU -icount shift=0): SysTick ticks of"
+    fprintf(f, "# pam_ftc_step instructions on the Cortex-M (QEMU -icount shift=0): SysTick ticks of"
                " `reps` repetitions\n# from a saved state, minus the mean of %lu runs of the same loop"
                " without the call;\n# instructions = (ticks - overhead_ticks) * %lu / reps\n",
             (unsigned long)PIL_OVERHEAD_RUNS, (unsigned long)PIL_INSN_PER_TICK);
@@ -471,8 +521,8 @@ int main(void)
         printf("pil: pam_ftc_init(gains_default) returned %d\n", rc);
         return 6;
     }
-    if (!write_results("pil_seq_out.txt", (const uint32_t(*)[PIL_RES_WORDS])seq_res, n_seq)
-        || !write_results("pil_cases_out.txt", (const uint32_t(*)[PIL_RES_WORDS])cases_res, n_cases)) {
+    if (!write_results("pil_seq_out.txt", (const uint64_t(*)[PIL_RES_WORDS])seq_res, n_seq)
+        || !write_results("pil_cases_out.txt", (const uint64_t(*)[PIL_RES_WORDS])cases_res, n_cases)) {
         return 5;
     }
     printf("pil: %ld sequence steps, %ld single-step cases\n", n_seq, n_cases);

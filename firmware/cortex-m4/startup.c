@@ -1,6 +1,7 @@
 /*
  * startup.c -- vector table, reset handler and fault handlers for a Cortex-M4F on the Arm MPS2+
- * AN386 (QEMU: -M mps2-an386), linked with an386.ld and newlib nano + rdimon (semihosting):
+ * AN386 (QEMU: -M mps2-an386), or a Cortex-M3 on the AN385 (-M mps2-an385, built with
+ * -mcpu=cortex-m3 -mfloat-abi=soft), linked with an386.ld and newlib nano + rdimon (semihosting):
  *
  *     arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard ... \
  *         --specs=nano.specs --specs=rdimon.specs -nostartfiles -T an386.ld startup.c main.c
@@ -8,9 +9,9 @@
  * newlib's own rdimon startup (crt0) does not work on this board: it expects to be loaded at
  * 0x8000 without a vector table and takes its stack from a semihosting call QEMU answers with
  * unusable addresses. This file replaces it:
- *   Reset_Handler: enables the FPU (CPACR, before any floating-point instruction can run), copies
- *   .data, zeroes .bss, enables the configurable fault exceptions and the divide-by-zero trap,
- *   opens the semihosting console (initialise_monitor_handles), runs the C init arrays, then
+ *   Reset_Handler: enables the FPU when built for one (CPACR, before any floating-point
+ *   instruction can run), copies .data, zeroes .bss, enables the configurable fault exceptions
+ *   and the divide-by-zero trap, opens the semihosting console (initialise_monitor_handles), runs the C init arrays, then
  *   exit(main()) -- main's return value becomes QEMU's exit status.
  *   Every fault / NMI / unexpected interrupt prints a diagnosis on the semihosting console and
  *   ends the program with exit status 128 + exception number (NMI 130, HardFault 131,
@@ -114,12 +115,14 @@ static void startup_c(void)
 __attribute__((naked, noreturn)) void Reset_Handler(void)
 {
     __asm__ volatile(
+#if defined(__ARM_FP)               /* built for an FPU (the M4F); a soft-float build has none to enable */
         "ldr   r0, =0xE000ED88   \n\t"  /* CPACR */
         "ldr   r1, [r0]          \n\t"
         "orr   r1, r1, #(0xF << 20) \n\t"  /* CP10, CP11: full access */
         "str   r1, [r0]          \n\t"
         "dsb                     \n\t"
         "isb                     \n\t"
+#endif
         "ldr   r0, =__stack_top  \n\t"  /* also when entered by a debugger, not through reset */
         "mov   sp, r0            \n\t"
         "b     startup_c         \n\t"

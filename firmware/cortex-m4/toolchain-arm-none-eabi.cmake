@@ -24,9 +24,10 @@ set(CMAKE_SIZE         ${ARM_NONE_EABI_PREFIX}size CACHE FILEPATH "size")
 set(CMAKE_TRY_COMPILE_TARGET_TYPE STATIC_LIBRARY)
 
 set(CORTEX_M4F_FLAGS "-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard")
-# -fno-math-errno: sqrtf becomes one vsqrt.f32 with no errno path (the README's build of the controller).
-set(CMAKE_C_FLAGS_INIT   "${CORTEX_M4F_FLAGS} -ffp-contract=off -fno-math-errno")
-set(CMAKE_CXX_FLAGS_INIT "${CORTEX_M4F_FLAGS} -ffp-contract=off -fno-math-errno")
+# The controller needs nothing else: its single build calls no libm function (its own sqrt is one
+# vsqrt.f32 on this FPU), so -fno-math-errno is not needed.
+set(CMAKE_C_FLAGS_INIT   "${CORTEX_M4F_FLAGS} -ffp-contract=off")
+set(CMAKE_CXX_FLAGS_INIT "${CORTEX_M4F_FLAGS} -ffp-contract=off")
 set(CMAKE_ASM_FLAGS_INIT "${CORTEX_M4F_FLAGS}")
 # The Release flags are set as cache entries: a *_FLAGS_RELEASE_INIT would only be put in front of
 # CMake's own "-O3 -DNDEBUG", and the last -O wins.
