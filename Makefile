@@ -41,10 +41,10 @@ bench: $(STAMP)  ## benchmarks: step instructions (callgrind) and ns/call vs bas
 
 # Cortex-M4F cross build and processor-in-the-loop on QEMU (Debian: gcc-arm-none-eabi
 # libnewlib-arm-none-eabi qemu-system-arm); the commands say how to install what is missing.
-firmware: $(STAMP)  ## cross-build the single-precision C for the Cortex-M4F; size/stack report in build/firmware/ (PARAMS=F: build/<stem>/firmware/)
+firmware: $(STAMP)  ## cross-build both precisions for the Cortex-M4F and Cortex-M3: the target matrix (sizes, stack, task stack, instructions per step) in build/firmware/report.json, printed as a table (PARAMS=F: build/<stem>/firmware/)
 	$(PY) -m firmware build --params $(PARAMS)
 
-pil: $(STAMP)  ## processor-in-the-loop on an emulated Cortex-M4: bit-exactness and instructions per step
+pil: $(STAMP)  ## processor-in-the-loop on an emulated Cortex-M4: bit-exactness, instructions per step, and the default-flags (FMA) build's measured difference
 	$(PY) -m firmware pil --params $(PARAMS)
 
 fuzz: $(STAMP)  ## libFuzzer over pam_ftc_step, both builds, >= 10^6 executions each (clang, libclang-rt-14-dev)
