@@ -10,10 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import os
 import re
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -260,21 +257,14 @@ def tree_for(params: Params) -> Path:
 
 
 def write_tree(files: dict[str, str], out: Path) -> None:
-    """Render into a temporary directory beside ``out``, then swap each build folder in.
-
-    A failure before the swap leaves ``out`` as it was; the swap itself is one rename per folder.
-    """
-    out.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=".codegen-", dir=out))
-    try:
+    """Publish the rendered build folders (c/, c_f32/) under ``out`` as one all-or-nothing set
+    (derivation.publish: staged beside them, fsynced, swapped in under out's lock; a kill leaves the
+    old set or the new one, or a half-swapped set the next run completes)."""
+    from derivation.publish import publishing
+    folders = sorted({rel.split("/")[0] for rel in files})
+    with publishing(Path(out), folders, "python -m codegen") as stage:
         for rel, text in files.items():
-            p = tmp / rel
+            folder, _, name = rel.partition("/")
+            p = stage[folder] / name
             p.parent.mkdir(parents=True, exist_ok=True)
             p.write_text(text, encoding="utf-8", newline="\n")
-        for folder in sorted({rel.split("/")[0] for rel in files}):
-            target, old = out / folder, tmp / f"{folder}.old"
-            if target.exists():
-                os.replace(target, old)
-            os.replace(tmp / folder, target)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)

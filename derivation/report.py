@@ -3,8 +3,6 @@ from __future__ import annotations
 
 import difflib
 import json
-import os
-import tempfile
 from collections import Counter
 from pathlib import Path
 
@@ -216,30 +214,18 @@ def diff_against_disk(files: dict[Path, str], label=lambda p: p.name) -> list[st
     return lines
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def write_atomic(files: dict[Path, str | bytes]) -> None:
-    """Write each file (text, or bytes such as a PNG) through a temporary sibling and os.replace,
-    after all contents are rendered."""
-    staged = []
-    try:
-        for path, text in files.items():
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-            staged.append((tmp, path))
-            os.fchmod(fd, 0o666 & ~_umask())   # mkstemp's 0600 would make outputs private
-            binary = isinstance(text, bytes)
-            with (os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8", newline="\n")) as fh:
-                fh.write(text)
-                fh.flush()
-                os.fsync(fh.fileno())
-        for tmp, path in staged:
-            os.replace(tmp, path)
-    finally:
-        for tmp, _ in staged:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+def write_atomic(files: dict[Path, str | bytes], tool: str = "pam-ftc") -> None:
+    """Publish files (text, or bytes such as a PNG) that share one folder as one all-or-nothing set:
+    staged, 0644, fsynced, then renamed in under the folder's lock (derivation.publish)."""
+    from .publish import publishing
+    parents = {Path(path).parent for path in files}
+    if len(parents) != 1:
+        raise ValueError(f"write_atomic: the files of one set share one folder, got {sorted(map(str, parents))}")
+    parent = parents.pop()
+    with publishing(parent, [], tool, files=[Path(path).name for path in files]) as stage:
+        for path, data in files.items():
+            target = stage[Path(path).name]
+            if isinstance(data, bytes):
+                target.write_bytes(data)
+            else:
+                target.write_text(data, encoding="utf-8", newline="\n")

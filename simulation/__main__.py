@@ -18,10 +18,10 @@ from pathlib import Path
 
 from derivation.cli import EXIT_OK, UsageError, check_out, default_out, guarded, load_checked
 from derivation.params import DEFAULT_PARAMS, SAMPLES_MAX
-from derivation.report import write_atomic
+from derivation.publish import publishing
 
 from .continuous import run_continuous
-from .figures import section5_figures, staged
+from .figures import section5_figures
 from .metrics import BAND_FRACTION, default_band, rate_label, single_vs_double, summarize
 from .sil import run_sil
 from .sweep import rate_sweep, sweep_markdown, variants_figure
@@ -227,7 +227,9 @@ def _main(argv: list[str] | None = None) -> int:
     sweep_runs = {}
     if not args.no_sweep:
         summary["rate_sweep"], sweep_runs = rate_sweep(params, horizon, args.substeps, cache=cache)
-    with staged(out / "figures") as tmp:
+    # one all-or-nothing set: figures/, summary.json and summary.md (derivation.publish)
+    with publishing(out, ["figures"], TOOL, files=["summary.json", "summary.md"]) as stage:
+        tmp = stage["figures"]
         figs = section5_figures(params, samp, cont, tmp, variant, horizon=horizon, band=args.band)
         if sweep_runs:
             figs += variants_figure(params, sweep_runs, tmp, f"{params.scenario.name}, linear plant", horizon)
@@ -236,8 +238,8 @@ def _main(argv: list[str] | None = None) -> int:
         summary = json_safe(summary, notes=notes)
         summary["non_finite"] = notes
         md = markdown(summary)
-        write_atomic({out / "summary.json": json.dumps(summary, indent=2, allow_nan=False) + "\n",
-                      out / "summary.md": md})
+        stage["summary.json"].write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+        stage["summary.md"].write_text(md, encoding="utf-8")
     print(md)
     print(f"wrote {out}/summary.json, summary.md and {len(summary['figures'])} figure files in {out}/figures")
     found = findings(summary)

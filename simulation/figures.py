@@ -2,15 +2,11 @@
 
 Every label comes from the params file and the run: the scenario's name, the sample rate 1/ts,
 the simulated horizon, where the sampled loop chattered (or that it did not) and where a run
-stopped. ``staged`` renders a folder beside its destination and swaps it in only when complete.
+stopped. The CLI publishes them with the summaries as one set (derivation.publish).
 """
 from __future__ import annotations
 
-import os
-import shutil
-import tempfile
 import textwrap
-from contextlib import contextmanager
 from pathlib import Path
 
 import matplotlib
@@ -29,30 +25,6 @@ plt.rcParams.update({"svg.hashsalt": "pam-ftc", "figure.dpi": 110, "axes.grid": 
 _META = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
 NAMES = ("fig2_angle", "fig3_velocity", "fig4_angle_error", "fig5_velocity_error", "fig6_control",
          "faults", "estimates")
-
-
-@contextmanager
-def staged(dest: Path):
-    """Yield an empty folder beside ``dest``; on success it replaces ``dest`` (old contents removed),
-    on any failure or interrupt it is removed and ``dest`` keeps what it had."""
-    dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.new-", dir=dest.parent))
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o777 & ~umask)
-        yield tmp
-        old = None
-        if dest.exists() or dest.is_symlink():
-            old = Path(tempfile.mkdtemp(prefix=f".{dest.name}.old-", dir=dest.parent)) / dest.name
-            os.replace(dest, old)
-        os.replace(tmp, dest)
-        if old is not None:
-            shutil.rmtree(old.parent, ignore_errors=True)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _save(fig, out: Path, name: str) -> list[Path]:

@@ -17,7 +17,7 @@ from conftest import ROOT, mutate_many, mutate_params, run_module
 from derivation.params import load_params
 from simulation.__main__ import json_safe
 from simulation.continuous import run_continuous
-from simulation.figures import NAMES as FIG_NAMES, section5_figures, staged
+from simulation.figures import NAMES as FIG_NAMES, section5_figures
 from simulation.sweep import FIGURE as SWEEP_FIGURE
 
 NAMES = (*FIG_NAMES, SWEEP_FIGURE)   # Figures 2-6, faults, estimates, and the robust-term comparison
@@ -201,18 +201,23 @@ def test_json_safe_replaces_non_finite():
     json.dumps(out, allow_nan=False)
 
 
-def test_staged_keeps_old_figures_on_failure(tmp_path):
+def test_publishing_keeps_old_figures_on_failure(tmp_path):
+    """simulate's set (figures/, summary.json, summary.md) is published all-or-nothing."""
+    from derivation.publish import publishing
     dest = tmp_path / "figures"
     dest.mkdir()
     (dest / "old.png").write_text("old")
     with pytest.raises(RuntimeError):
-        with staged(dest) as tmp:
-            (tmp / "new.png").write_text("new")
+        with publishing(tmp_path, ["figures"], "t", files=["summary.md"]) as stage:
+            (stage["figures"] / "new.png").write_text("new")
+            stage["summary.md"].write_text("new")
             raise RuntimeError("figure failed")
     assert [p.name for p in dest.iterdir()] == ["old.png"] and sorted(p.name for p in tmp_path.iterdir()) == ["figures"]
-    with staged(dest) as tmp:
-        (tmp / "new.png").write_text("new")
-    assert [p.name for p in dest.iterdir()] == ["new.png"] and sorted(p.name for p in tmp_path.iterdir()) == ["figures"]
+    with publishing(tmp_path, ["figures"], "t", files=["summary.md"]) as stage:
+        (stage["figures"] / "new.png").write_text("new")
+        stage["summary.md"].write_text("new")
+    assert [p.name for p in dest.iterdir()] == ["new.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["figures", "summary.md"]
 
 
 def test_out_is_a_file(tmp_path):
