@@ -58,8 +58,15 @@
  * only turn a sample into PAM_FTC_ERR_RANGE). So the estimates never become non-finite.
  *
  * Properties: C99, no heap, no stdio, no file-scope mutable state; reentrant (all state is in
- * the caller's pam_ftc_state). Only this file's double type is used. Floating-point traps must be
- * off (the C default): the step computes with non-finite values before it refuses them.
+ * the caller's pam_ftc_state). Only this file's double type is used.
+ * Pointers: *st, *in and *out must not overlap (the step writes *st and *out on success). *in is only
+ * read; *out is only written (its old contents never matter); *st is written only on PAM_FTC_OK.
+ * Arithmetic: non-trapping IEEE 754 (the C default) is required. The step computes before it
+ * validates, so on an input it refuses (non-finite, or overflowing) it meets inf and NaN on the way,
+ * and an accepted sample may overflow an intermediate it then handles (tanh's argument to +-inf, where
+ * tanh = +-1). With FE_OVERFLOW, FE_INVALID or
+ * FE_DIVBYZERO traps enabled such calls raise SIGFPE instead of returning. The params file's closed
+ * loop raises none of the three (tests/test_api_rules.py).
  * The double (generated/c) and single (generated/c_f32) builds share every name: to link
  * both, or two controllers, into one image, generate them with python -m codegen --prefix NAME.
  * Units: rad, rad/s, V, s, as in paper.toml; no length, mass or pressure enters the
