@@ -7,7 +7,9 @@ Exit status: 0 success; 1 a step failed (compile error, QEMU crash, outputs not 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -154,23 +156,49 @@ def table(out: Path, params) -> int:
     return 0
 
 
-def run_build(args, out: Path, source: Path, params) -> int:
-    """python -m firmware build: the reference configuration in detail, then the target matrix."""
+@contextlib.contextmanager
+def staged_out(out: Path):
+    """Run in a staging folder beside ``out`` and publish it as ``out`` all-or-nothing
+    (derivation.publish): a kill or an error leaves the old build folder. What the old folder holds
+    and this run does not rebuild (the other command's products) moves over; report.json starts
+    from the old one, so that build and pil sections merge."""
+    from derivation.publish import publishing
+    old = sorted(p.name for p in out.iterdir()) if out.is_dir() else []
+    with publishing(out.parent, [out.name], "python -m firmware", keep=old) as stage:
+        work = stage[out.name]
+        if (out / "report.json").is_file():
+            shutil.copy2(out / "report.json", work / "report.json")
+        yield work
+
+
+def relocate(work: Path, out: Path) -> None:
+    """The staging folder's paths in report.json, as they will be once published (``out``)."""
+    path = work / "report.json"
+    if path.is_file():
+        text = path.read_text()
+        path.write_text(text.replace(json.dumps(str(work))[1:-1], json.dumps(str(out))[1:-1]))
+
+
+def run_build(args, out: Path, source: Path, params, final: Path | None = None) -> int:
+    """python -m firmware build: the reference configuration in detail, then the target matrix
+    (built in ``out``, published as ``final``)."""
     from .build import build, merge_report, print_build
     from .matrix import double_source, matrix
     from .table import console, notes
     rep = build(out, source, params, paint=not args.no_paint, example=not args.no_run_example)
     # a matrix of an earlier run would not describe these sources: dropped until this one is done
-    path = merge_report(out, "build", rep, drop=() if args.no_matrix else ("matrix",))
+    merge_report(out, "build", rep, drop=() if args.no_matrix else ("matrix",))
     print_build(rep)
     if not args.no_matrix:
         rows = matrix(out, params, source, double_source(source))
-        path = merge_report(out, "matrix", rows)
+        merge_report(out, "matrix", rows)
         print("\ntarget matrix (sizes and stack in bytes; instructions per step on QEMU):")
         print(console(rows))
         for n in notes(rows):
             print(f"  {n}")
-    print(f"wrote {path}")
+    if final is not None:
+        relocate(out, final)
+    print(f"wrote {(final or out) / 'report.json'}")
     return 0
 
 
@@ -182,17 +210,20 @@ def main(argv: list[str] | None = None) -> int:
 
     from .build import merge_report
     try:
-        if args.command == "build":
-            return run_build(args, out, source, params)
-        from .pil import pil, print_pil
-        rep = pil(out, params, source=source, n_cases=args.cases, seed=args.seed, reps=args.reps,
-                  timed=args.timed, seq_len=args.seq_len, runs=args.runs, timeout=args.timeout,
-                  contraction=not args.no_contraction)
-        path = merge_report(out, "pil", rep)
+        with staged_out(out) as work:
+            if args.command == "build":
+                return run_build(args, work, source, params, out)
+            from .pil import pil, print_pil
+            rep = pil(work, params, source=source, n_cases=args.cases, seed=args.seed, reps=args.reps,
+                      timed=args.timed, seq_len=args.seq_len, runs=args.runs, timeout=args.timeout,
+                      contraction=not args.no_contraction)
+            merge_report(work, "pil", rep)
+            relocate(work, out)
+            rep = json.loads(json.dumps(rep).replace(json.dumps(str(work))[1:-1], json.dumps(str(out))[1:-1]))
         if args.json:
             print(json.dumps(rep, indent=2))
         print_pil(rep)
-        print(f"wrote {path}")
+        print(f"wrote {out / 'report.json'}")
     except MissingTool as e:
         print(f"python -m firmware {args.command}: a required tool is missing: {', '.join(e.missing)}\n"
               f"install it with:\n    {e.command}", file=sys.stderr)

@@ -251,7 +251,8 @@ def test_table_without_a_matrix_exits_1(tmp_path):
 
 def test_matrix_row_failure_is_a_clear_error(tmp_path):
     """A configuration that does not build (here: an #error at -Os on the M4F only) stops build with
-    exit 1 and a message naming the row; the report keeps no matrix."""
+    exit 1 and a message naming the row; the run publishes nothing (all-or-nothing: the old folder,
+    here none, stays), and leaves no staging folder."""
     import shutil as sh
     tree = tmp_path / "tree"
     for sub in ("c_f32", "c"):
@@ -264,8 +265,7 @@ def test_matrix_row_failure_is_a_clear_error(tmp_path):
     assert p.returncode == 1, p.stdout + p.stderr
     assert "matrix row m4f-single-Os (Cortex-M4F single -Os) failed" in p.stderr, p.stderr
     assert "no -Os today" in p.stderr and "Traceback" not in p.stderr
-    report = json.loads((out / "report.json").read_text())
-    assert "build" in report and "matrix" not in report
+    assert not out.exists() and sorted(x.name for x in tmp_path.iterdir()) == ["tree"]
 
 
 # ---------------------------------------------------------------- faults ----------
