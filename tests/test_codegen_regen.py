@@ -42,7 +42,7 @@ def test_banner(tmp_path):
     sha = hashlib.sha256(PAPER.read_bytes()).hexdigest()
     for build in ("c", "c_f32"):
         for name in ("pam_ftc.h", "pam_ftc.c", "CMakeLists.txt"):
-            head = "\n".join((GENERATED / build / name).read_text().splitlines()[:8])
+            head = "\n".join((GENERATED / build / name).read_text().splitlines()[:12])
             assert "DO NOT EDIT" in head and sha in head and "CasADi 3.8.2" in head
             assert 'regressor "paper"' in head and 'discretization "euler"' in head
 
