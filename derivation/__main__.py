@@ -4,13 +4,12 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from collections import Counter
 from pathlib import Path
 
 from .checks import Context, run_all
 from .cli import GENERATED, check_out, default_out, guarded, load_checked
 from .params import DEFAULT_PARAMS
-from .report import diff_against_disk, report_json, report_md, write_atomic
+from .report import count_line, diff_against_disk, report_json, report_md, write_atomic
 from .scenario import scenario_values
 
 DEFAULT_OUT = GENERATED / "derivation"
@@ -55,9 +54,7 @@ def _main(argv: list[str] | None = None) -> int:
     if args.check:
         return _check(files)
     write_atomic(files)
-    counts = Counter(c.status for c in outcome.checks)
-    print(f"{len(outcome.checks)} checks: {counts['verified']} verified, {counts['erratum']} errata, "
-          f"{counts['assumption']} assumptions -> {os.path.relpath(args.out)}/report.md, report.json")
+    print(f"{count_line(outcome.checks)} -> {os.path.relpath(args.out)}/report.md, report.json")
     return 0
 
 

@@ -1,8 +1,17 @@
 """The check framework: one :class:`Check` per claim the paper prints, and the run over all of them.
 
 A check compares the paper's printed form with the derived one (their difference simplified to
-zero), proves an inequality symbolically, or samples it densely with a stated tolerance. A claim
-that does not hold is an erratum and carries its corrected form; it never aborts the run.
+zero), proves an inequality symbolically, or samples it densely with a stated tolerance. Statuses:
+
+- ``verified``: the claim holds as printed, and is what the derivation gives;
+- ``looser``: an inequality that holds as printed but is not the tight one the derivation gives
+  (``derived`` holds the tight form; nothing needs correcting);
+- ``erratum``: false as printed; ``corrected`` holds the form the toolkit uses;
+- ``assumption``: the math cannot decide (a value the paper does not print), with the reason.
+
+A verdict that rests on an unprinted value or a units reading names it (``assumption``) and the
+range of it over which the verdict holds (``holds_for``), both computed from the params file.
+A failing claim never aborts the run.
 """
 from __future__ import annotations
 
@@ -14,7 +23,7 @@ import sympy as sp
 from .params import Params
 from .scenario import ScenarioValues
 
-STATUSES = ("verified", "erratum", "assumption")
+STATUSES = ("verified", "looser", "erratum", "assumption")
 
 
 @dataclass(frozen=True)
@@ -22,17 +31,23 @@ class Check:
     """One printed claim and what the math says of it. LaTeX in paper/derived/corrected."""
     equation: str          # the paper's number: "5", "27", "Lemma 1", "Section 5", or "Scenario"
     claim: str             # what the paper claims, in a sentence
-    status: str            # "verified" | "erratum" | "assumption"
+    status: str            # one of STATUSES
     detail: str            # one line: why, with numbers where they matter
     paper: str = ""        # the printed form
-    derived: str = ""      # the derived form
+    derived: str = ""      # the derived form (for "looser": the tight one)
     corrected: str = ""    # errata only: the corrected form the toolkit uses
+    assumption: str = ""   # the unprinted value or units reading the verdict rests on, with the file's value
+    holds_for: str = ""    # the range of that assumption over which the verdict holds (computed)
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
             raise ValueError(f"status {self.status!r} not in {STATUSES}")
         if self.status == "erratum" and not self.corrected:
             raise ValueError(f"erratum at eq {self.equation} has no corrected form")
+        if self.status == "looser" and (not self.derived or self.corrected):
+            raise ValueError(f"looser claim at eq {self.equation} needs its tight form and no correction")
+        if self.holds_for and not self.assumption:
+            raise ValueError(f"check at eq {self.equation} gives a range but not the assumption it ranges over")
 
 
 @dataclass(frozen=True)
@@ -86,6 +101,57 @@ def compare(equation: str, claim: str, printed, derived, *, lhs: str = "", rel: 
     return Check(equation, claim, "erratum", bad, p, d, corrected=d)
 
 
+def nonnegative(expr: sp.Expr) -> bool:
+    """True when SymPy proves expr >= 0: directly, or as a polynomial whose every term has a
+    coefficient >= 0 and only even powers of symbols not known to be >= 0 (a sufficient test)."""
+    expr = sp.expand(expr)
+    if expr.is_nonnegative:
+        return True
+    syms = sorted(expr.free_symbols, key=str)
+    if not syms:
+        return False
+    try:
+        poly = sp.Poly(expr, *syms)
+    except sp.PolynomialError:
+        return False
+    for monom, coeff in poly.terms():
+        if not coeff.is_nonnegative:
+            return False
+        if any(k % 2 and not x.is_nonnegative for x, k in zip(syms, monom)):
+            return False
+    return True
+
+
+_PLAIN = ((r"\hat{\mathcal{G}}", "G_hat"), (r"\mathcal{G}", "G"), (r"\hat{p}", "p_hat"), (r"\varepsilon", "eps"),
+          (r"\dot{x}_{2d}", "x2d'"), ("\\", ""))
+
+
+def plain(expr) -> str:
+    """A SymPy expression as one line of plain text for a detail: W(1/e) named kappa, terms collected
+    in the gains, LaTeX symbol names spelled as in the claims (eps_v, G_1, p_hat_1)."""
+    expr = sp.expand(sp.sympify(expr)).subs(sp.LambertW(sp.exp(-1)), sp.Symbol("kappa"))
+    expr = expr.xreplace({sp.Rational(2785, 10000): sp.Symbol("0.2785")})   # Lemma 1's printed constant
+    gains = sorted((x for x in expr.free_symbols if x.name in (r"\varepsilon_v", "h_1", "h_2")), key=str)
+    text = sp.sstr(sp.collect(expr, gains) if gains else expr)
+    for old, new in _PLAIN:
+        text = text.replace(old, new)
+    return text
+
+
+def compare_bound(equation: str, claim: str, printed, derived, *, show: tuple[str, str], ok: str,
+                  looser: str, bad: str) -> Check:
+    """An upper bound as printed against the tight one derived: 'verified' when they are equal,
+    'looser' when printed - derived is proved >= 0 (the printed line holds, less tightly), else
+    an erratum. ``looser`` and ``bad`` may use {gap}, the simplified difference."""
+    gap = sp.simplify(sp.expand(printed - derived))
+    p, d = show
+    if gap == 0:
+        return Check(equation, claim, "verified", ok, p, d)
+    if nonnegative(gap):
+        return Check(equation, claim, "looser", looser.format(gap=plain(gap)), p, d)
+    return Check(equation, claim, "erratum", bad.format(gap=plain(gap)), p, d, corrected=d)
+
+
 @dataclass
 class Outcome:
     checks: list[Check] = field(default_factory=list)
@@ -94,7 +160,7 @@ class Outcome:
 
 def run_all(ctx: Context) -> Outcome:
     """Run every registered check; a check that raises is a failure to evaluate, not an erratum."""
-    from . import checks_model, checks_proof, checks_section5, checks_actuator, checks_sampled  # noqa: F401  (registers the checks)
+    from . import checks_model, checks_proof, checks_section5, checks_actuator, checks_sampled, checks_referee  # noqa: F401  (registers the checks)
     out = Outcome()
     for fn in REGISTRY:
         try:

@@ -7,6 +7,7 @@ from . import symbols as S
 from .actuator import (admissible_u_max, decay_factors, eq21_22_while_saturated, feasibility, start_command,
                        u_l_max, u_l_min)
 from .checks import Check, Context, check, is_zero  # noqa: F401
+from .sensitivity import start_note, valve_note
 
 EQ = "Actuator"
 
@@ -34,22 +35,29 @@ def actuator_feasibility(ctx: Context):
     s0, v0, u_start = start_command(p, val.phi)
     f = feasibility(p, val.omega1, val.omega2, u_start)
     where = "the paper's Section 5" if p.scenario.paper_section5 else "this scenario"
-    assumed = (f" (with the assumed eps0 = {p.physical.eps0:.6g} and u_l_max = {p.actuator.u_l_max:.6g} V)"
-               if p.scenario.paper_section5 else "")
-    yield Check(EQ, f"{where} can track its reference within the valve limits: max |u_ff| <= u_max",
-                "verified" if f.tracking_ok else "erratum",
+    a = p.actuator
+    wide = 2 * p.physical.u0 - a.u_l_min      # u_l_max beyond which the lower valve bound sets u_max
+    assumed = (f" (with the assumed eps0 = {p.physical.eps0:.6g} and u_l_max = {a.u_l_max:.6g} V; u_max is the same "
+               f"for every u_l_max >= {wide:.6g} V)" if p.scenario.paper_section5 else "")
+    status, note = valve_note(p, f.u_max)
+    status = status or ("verified" if f.tracking_ok else "erratum")
+    yield Check(EQ, f"{where} can track its reference within the valve limits: max |u_ff| <= u_max", status,
                 f"tracking y_d exactly needs |u| up to {f.u_ff_max:.4g} V against u_max = {f.u_max:.4g} V{assumed}"
-                + ("" if f.tracking_ok else "; the valves saturate on the reference itself"),
+                + ("" if f.tracking_ok else "; at this eps0 the valves saturate on the reference itself")
+                + ("; the verdict changes with eps0 and the readings of d_v and of the units (ranges below): "
+                   "the math cannot decide" if status == "assumption" else ""),
                 r"\max|u_{ff}| \leq u_{max}", rf"{f.u_ff_max:.4g} \leq {f.u_max:.4g}" if f.tracking_ok
                 else rf"{f.u_ff_max:.4g} > {f.u_max:.4g}",
-                corrected="" if f.tracking_ok else r"\text{a slower or smaller reference, or a wider valve range}")
+                corrected="" if status != "erratum" else r"\text{a slower or smaller reference, or a wider valve range}",
+                **note)
     yield Check(EQ, f"{where} starts within the valve limits: |u(0)| <= u_max",
                 "verified" if f.start_ok else "erratum",
                 f"s(0) = {s0:.6g}, v(0) = {v0:.6g}, u(0) = rho(0) v(0) + phi = {u_start:.6g} V against u_max = "
                 f"{f.u_max:.4g} V" + ("" if f.start_ok else "; with [actuator] saturate = true the generated step "
                                                            "limits v to u_max"),
                 r"|u(0)| \leq u_{max}", rf"|u(0)| = {abs(u_start):.4g}",
-                corrected="" if f.start_ok else r"\text{saturate } |v| \leq u_{max} \text{ (anti-windup below)}")
+                corrected="" if f.start_ok else r"\text{saturate } |v| \leq u_{max} \text{ (anti-windup below)}",
+                **start_note(p, f.u_max))
 
 
 @check

@@ -6,6 +6,8 @@ import sympy as sp
 from . import symbols as S
 from .checks import Check, Context, check, compare, is_zero, tex
 from .control_law import eq8_error_dynamics, eq9_s_dot
+from .scenario import physical_subs
+from .sensitivity import fmt_set, units_assumption, units_range
 from .model import (eq2_3_pressures, eq4_forces, eq5_linearize, eq5_printed, eq7_printed,
                     eq7_state_space)
 
@@ -114,7 +116,18 @@ def eq7_state_space_check(ctx: Context):
                 f"omega2 > 0 iff c1 eps0^2 + c2 eps0 + c3 > 0 (c0, c_u, r, J > 0); here eta = "
                 f"{ctx.params.fault.rho_min:.6g} * {v.omega2:.6g} = {v.eta:.6g} > 0 "
                 "(a params file with eta <= 0 is refused by make verify)",
-                r"\eta = \rho_{\min}\omega_2 > 0", rf"\eta = {v.eta:.6g}")
+                r"\eta = \rho_{\min}\omega_2 > 0", rf"\eta = {v.eta:.6g}", **_eta_range(ctx))
+
+
+def _eta_range(ctx: Context) -> dict:
+    """The paper's file: eta > 0 over the eps0 for which omega2 > 0, under both units readings."""
+    if not ctx.params.scenario.paper_section5:
+        return {}
+    sub = {k: x for k, x in physical_subs(ctx.params).items() if k is not S.eps0}
+    positive = sp.solveset(eq5_linearize().omega2.subs(sub) > 0, S.eps0, sp.Interval.Ropen(0, 1))
+    return dict(assumption=units_assumption(ctx.params),
+                holds_for=f"eta > 0 for eps0 in {fmt_set(positive)} (omega2 > 0 there) under either units reading; "
+                          + units_range(ctx.params, ("omega1", "omega2", "eta")))
 
 
 @check

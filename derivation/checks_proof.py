@@ -1,19 +1,21 @@
 """Checks of the design and proof: eqs (13)-(31), Lemma 1 and Theorem 1."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import sympy as sp
 
 from . import symbols as S
-from .checks import Check, Context, check, compare, is_zero, tex
+from .checks import Check, Context, check, compare, compare_bound, is_zero, tex
 from .control_law import control_law, eq21_22_sampled_update
 from .lyapunov import (KAPPA_PRINTED, G_vec, dot, eq13_p, eq13_p_printed, eq16_split, eq17_G_w,
                        eq24_lines, eq27_printed_lines, eq27_V2_dot_bound, eq28_29_lines, eq30_bound,
                        kappa, lemma1_at_argmax, lemma1_kappa, p_vec,
                        theorem1_bound_printed, theorem1_comparison)
 from .scenario import eq14_lambdas
+from .sensitivity import units_assumption, units_range
 
 RNG_SEED = 20261212   # dense sampling is reproducible: the same points on every run
 SAMPLES = 200_000
@@ -34,9 +36,13 @@ def eq13_V1_dot_split(ctx: Context):
                 "groups (phi omega2/eta = phi/rho_min, rho omega2/eta = rho/rho_min)",
                 r"\dot V_1 = s p^T\varphi + s\left(\frac{\phi}{\rho_{\min}} + \frac{d_s}{\eta}\right) + \frac{\rho}{\rho_{\min}} s v",
                 f"residual = {tex(residual)}", corrected="" if residual == 0 else tex(residual))
+    phi = sp.Matrix([S.e2, S.x1, 1])
+    left = sp.simplify(S.s * ((eq13_p_printed() - p).T * phi)[0])
     yield compare("13", "p = [lambda_s/eta, -omega1/eta, -x2d'/eta]", eq13_p_printed(), p, lhs="p",
-                  ok="p matches", bad="V1' contains +s omega1 x1/eta (from (9)), so p2 = +omega1/eta; the "
-                  "sign is immaterial to the controller (p is estimated) but matters for Theorem 1's |p|^2")
+                  ok="p matches", bad=f"V1' contains +s omega1 x1/eta (from (9)), so p2 = +omega1/eta: the printed p "
+                  f"(and the first line of (13)) is off by s (p_printed - p)^T phi = {sp.sstr(left)}, so (13) is false "
+                  "as printed. The sign changes neither the controller (p is estimated, and p_hat_2 adapts to either "
+                  "sign) nor Theorem 1's ||p||^2 (p2^2 is the same either way)")
     yield Check("13", "'By taking the time derivative of V_2, we get' (13)", "erratum",
                 "(13) is the derivative of V1; V2 is defined only after (26)", r"\dot V_2", r"\dot V_1",
                 corrected=r"\dot V_1")
@@ -73,7 +79,11 @@ def eq14_15_bound(ctx: Context):
                 f"excess {max(worst.values()):.3g} <= 0",
                 r"\left|\frac{\phi}{\rho_{\min}} + \frac{d_s}{\eta}\right| \leq \lambda_0 + \lambda_1\|x\| + \lambda_2\|x\|^2",
                 rf"\lambda_0 = {G[0]:.6g},\ \lambda_1 = {G[1]:.6g},\ \lambda_2 = 0",
-                corrected="" if ok else "bound fails")
+                corrected="" if ok else "bound fails",
+                **(dict(assumption=units_assumption(prm),
+                        holds_for="the verdict for every eta > 0, so every reading and eps0 (|a_sin sin(x1) x2| <= "
+                                  "|a_sin| ||x|| and |phi| <= max |phi| do not use eta); the numbers: "
+                                  + units_range(prm, ("eta",))) if prm.scenario.paper_section5 else {}))
     yield Check("15", "V1' <= s p^T phi + |s|(lambda0 + lambda1||x|| + lambda2||x||^2) + (rho/rho_min) s v",
                 "verified", "from (13) and (14): s a <= |s||a| for the bracket a of (13)",
                 r"\dot V_1 \leq s p^T\varphi + |s|(\lambda_0 + \lambda_1\|x\| + \lambda_2\|x\|^2) + \frac{\rho}{\rho_{\min}}sv",
@@ -180,7 +190,8 @@ def eq24_proof_steps(ctx: Context):
     yield Check("24", "substituting v = -gamma0 s + v_a + v_r into (17) gives the first line of (24)",
                 "verified" if ok else "erratum",
                 "an unprinted step: (17) carries (rho/rho_min) s v, and rho/rho_min >= 1 is dropped from "
-                "-gamma0 s^2 and from s v_r; valid because s v_r = -a tanh(a/eps_v) <= 0 (tanh is odd and "
+                "-gamma0 s^2 and from s v_r (the tightest bound uniform in the unknown rho >= rho_min: equality at "
+                "rho = rho_min); valid because s v_r = -a tanh(a/eps_v) <= 0 (tanh is odd and "
                 f"increasing; sampled on {len(a)} points, max {float(np.max(s_vr_tanh)) + 0.0:.3g}). With the printed tan "
                 f"it fails (max of -a tan a on the same points: {float(np.max(s_vr_tan)):.3g} > 0)",
                 r"\frac{\rho}{\rho_{\min}} s(-\gamma_0 s + v_r) \leq -\gamma_0 s^2 + s v_r",
@@ -209,20 +220,25 @@ def lemma1(ctx: Context):
     ok = (stationary == 0 and sp.simplify(value - sp.Symbol("W", positive=True)) == 0
           and float(q.min()) >= 0.0 and float(q.max()) <= kap_f * (1 + TOL)
           and abs(float(q_fine.max()) - kap_f) < 1e-9 and KAPPA_PRINTED >= kap)
-    yield Check("Lemma 1", "0 <= |a| - a tanh(a/eps) <= 0.2785 eps for all real a, eps > 0",
-                "verified" if ok else "erratum",
+    status = "erratum" if not ok else "verified" if KAPPA_PRINTED == kap else "looser"
+    excess = float(KAPPA_PRINTED - kap)
+    yield Check("Lemma 1", "0 <= |a| - a tanh(a/eps) <= 0.2785 eps for all real a, eps > 0", status,
                 f"the paper cites Lemma 1 without stating it. With x = a/eps the bound is max x(1 - tanh x); "
                 f"its stationary point solves x(1 + tanh x) = 1, i.e. 2x - 1 = W(1/e), and the maximum is "
                 f"kappa = W(1/e) = {sp.N(kap, 15)} (exactly; SymPy confirms f'(x*) = 0 and f(x*) = W). "
-                f"0.2785 is kappa rounded up, a valid bound. Sampled on [-60, 60]: min {float(q.min()):.3g}, "
-                f"max {float(q_fine.max()):.15f}",
+                f"0.2785 is kappa rounded up (by {excess:.3g}): true as printed, looser than the tight W(1/e). "
+                f"Sampled on [-60, 60]: min {float(q.min()):.3g}, max {float(q_fine.max()):.15f}",
                 r"|a| - a\tanh(a/\varepsilon) \leq 0.2785\,\varepsilon",
                 r"|a| - a\tanh(a/\varepsilon) \leq W(e^{-1})\,\varepsilon,\ W(e^{-1}) = 0.2784645\ldots",
                 corrected="" if ok else "fails")
     yield Check("25", "|s| G_hat^T w - s G_hat^T w tanh(.) <= |s G_hat^T w| - s G_hat^T w tanh(.) <= 0.2785 eps_v",
-                "verified" if ok else "erratum",
-                "first step: |s| c <= |s||c| = |s c| for any real c = G_hat^T w; second: Lemma 1 with a = s G_hat^T w",
-                r"|s|\hat{\mathcal{G}}^Tw \leq |s\hat{\mathcal{G}}^Tw|", r"|s|c \leq |s||c|",
+                status,
+                "first step: |s| c <= |s||c| = |s c| for any real c = G_hat^T w (an equality while G_hat >= 0, see "
+                "(22)); second: Lemma 1 with a = s G_hat^T w, whose tight constant is kappa = W(1/e): 0.2785 eps_v "
+                f"holds and exceeds kappa eps_v by {excess:.3g} eps_v",
+                r"|s|\hat{\mathcal{G}}^Tw - s\hat{\mathcal{G}}^Tw\tanh(\cdot) \leq 0.2785\,\varepsilon_v",
+                r"|s|\hat{\mathcal{G}}^Tw - s\hat{\mathcal{G}}^Tw\tanh(\cdot) \leq |s\hat{\mathcal{G}}^Tw| - "
+                r"s\hat{\mathcal{G}}^Tw\tanh(\cdot) \leq \kappa\varepsilon_v",
                 corrected="" if ok else "fails")
 
 
@@ -234,25 +250,37 @@ def eq26_27_V2(ctx: Context):
                 corrected="(25)")
     derived = eq27_V2_dot_bound(p_time_varying=False)
     first, second = eq27_printed_lines()
+    pt, Gt = p_vec - S.p_hat, G_vec - S.g_hat
+    gap = sp.expand(first - derived)                                 # the same kappa on both sides
+    compact = is_zero(gap + 2 * S.h1 * dot(pt, S.p_hat) + 2 * S.h2 * dot(Gt, S.g_hat))
+    half = {**{S.p_hat[i]: p_vec[i] / 2 for i in range(3)}, **{S.g_hat[i]: G_vec[i] / 2 for i in range(4)}}
+    at_half = is_zero(gap.subs(half) + (S.h1 * dot(p_vec, p_vec) + S.h2 * dot(G_vec, G_vec)) / 2)
+    witness = ("-2 h1 p~^T p_hat - 2 h2 G~^T G_hat (SymPy), which is -(h1 ||p||^2 + h2 ||G||^2)/2 < 0 at "
+               "p_hat = p/2, G_hat = G/2" if compact and at_half else plain(gap))
     yield compare("27", "V2' <= ... + (1/gamma1) p~^T(-gamma1 s phi - h1 gamma1 p_hat) + (1/gamma2) G~^T(-gamma2 |s| w - h2 gamma2 G_hat)",
                   first, derived, lhs=r"\dot V_2", rel=r"\leq",
                   show=(r"\ldots + \tfrac{1}{\gamma_1}\tilde p^T(-\gamma_1 s\varphi - h_1\gamma_1\hat p) + \tfrac{1}{\gamma_2}\tilde{\mathcal{G}}^T(-\gamma_2|s|w - h_2\gamma_2\hat{\mathcal{G}})",
                         r"\ldots + \tfrac{1}{\gamma_1}\tilde p^T(-\gamma_1 s\varphi + h_1\gamma_1\hat p) + \tfrac{1}{\gamma_2}\tilde{\mathcal{G}}^T(-\gamma_2|s|w + h_2\gamma_2\hat{\mathcal{G}})"),
                   ok="first line matches", bad="with p~ = p - p_hat and (21), d/dt p~ = -p_hat' = -gamma1 s phi "
-                  "+ h1 gamma1 p_hat: the leakage terms enter with +, as the printed second line (correctly) uses")
-    yield compare("27", "V2' <= -gamma0 s^2 + 0.2785 eps_v + p~^T h1 (p - p~) + G~^T h2 (G - G~)", second, derived,
-                  lhs=r"\dot V_2", rel=r"\leq",
-                  show=(r"-\gamma_0 s^2 + 0.2785\varepsilon_v + \tilde p^T h_1(p - \tilde p) + \tilde{\mathcal{G}}^T h_2(\mathcal{G} - \tilde{\mathcal{G}})",
-                        r"-\gamma_0 s^2 + \kappa\varepsilon_v + h_1\tilde p^T\hat p + h_2\tilde{\mathcal{G}}^T\hat{\mathcal{G}}"),
-                  ok="second line equals the derived bound when p and G are constant",
-                  bad="second line differs")
+                  "+ h1 gamma1 p_hat: the leakage terms enter with +, as the printed second line (correctly) uses. "
+                  f"False as printed: its right side minus the derived one is {witness}, so the printed line "
+                  "does not bound V2'")
+    kap_sub = {kappa: lemma1_kappa()}
+    yield compare_bound("27", "V2' <= -gamma0 s^2 + 0.2785 eps_v + p~^T h1 (p - p~) + G~^T h2 (G - G~)",
+                        second.subs(kappa, KAPPA_PRINTED), derived.subs(kap_sub),
+                        show=(r"\dot V_2 \leq -\gamma_0 s^2 + 0.2785\varepsilon_v + \tilde p^T h_1(p - \tilde p) + \tilde{\mathcal{G}}^T h_2(\mathcal{G} - \tilde{\mathcal{G}})",
+                              r"\dot V_2 \leq -\gamma_0 s^2 + \kappa\varepsilon_v + h_1\tilde p^T\hat p + h_2\tilde{\mathcal{G}}^T\hat{\mathcal{G}}"),
+                        ok="second line equals the derived bound when p and G are constant",
+                        looser="the second line is the derived bound (p and G constant) with Lemma 1's 0.2785 for "
+                               "kappa = W(1/e): true as printed, larger by {gap} >= 0 (SymPy)",
+                        bad="the second line is below the derived bound by {gap}: it does not follow")
     extra = sp.simplify(eq27_V2_dot_bound(p_time_varying=True) - derived)
     ref = ctx.params.reference
     p3_dot_amp = ref.amplitude * ref.omega**3 / ctx.values.eta
     yield Check("27", "(27) holds for the regressor phi = [e2, x1, 1] of (13), whose p must be constant",
                 "erratum",
                 f"d/dt p~ = p' - p_hat', and the paper's p3 = -x2d'/eta varies with the reference: for "
-                f"y_d = {ref.amplitude:.6g} cos({ref.omega_over_pi:.6g} pi t), |p3'| reaches {p3_dot_amp:.6g} 1/s, "
+                f"y_d = {ref.amplitude:.6g} cos({ref.omega_over_pi:.6g} pi t), |p3'| reaches {p3_dot_amp:.6g} V/s, "
                 "so V2' has the extra term p~^T p'/gamma1 and (27)-(31) do not follow. Corrected: regressor "
                 "phi = [e2, x1, x2d'] with constant p = [lambda_s, omega1, -1]/eta (params regressor = "
                 "\"reference\"), or keep phi = [e2, x1, 1] with p3 := 0 and |x2d'|/eta added to lambda0 "
@@ -274,14 +302,16 @@ def eq28_30_completion(ctx: Context):
         yield Check(eq, f"the three lines of ({eq}) are equal", "verified" if ok else "erratum",
                     "polynomial identities in the components (the second line adds and subtracts h x^T x)",
                     tex(lines[2]), tex(sp.expand(lines[0])), corrected="" if ok else tex(sp.expand(lines[0])))
-    derived, printed = eq30_bound(printed=False), eq30_bound(printed=True)
-    gap = sp.simplify(printed - derived)
-    yield Check("30", "V2' <= -2 eta gamma0 V1 - (h1/2)|p~|^2 - (h2/2)|G~|^2 + 0.2785 eps_v + (h1/2)|p|^2 + h2 |G|^2",
-                "erratum",
-                f"(28)-(29) give (h2/2)|G|^2, as for p; the printed h2|G|^2 exceeds it by {gap} >= 0, so the "
-                "printed line is a valid but looser bound that does not follow from (29) as written",
-                _EQ30_SHOW.format(g=r"h_2", k="0.2785"), _EQ30_SHOW.format(g=r"\tfrac{h_2}{2}", k=r"\kappa"),
-                corrected=_EQ30_SHOW.format(g=r"\tfrac{h_2}{2}", k=r"\kappa"))
+    derived = eq30_bound(printed=False).subs(kappa, lemma1_kappa())
+    printed = eq30_bound(printed=True).subs(kappa, KAPPA_PRINTED)
+    yield compare_bound("30", "V2' <= -2 eta gamma0 V1 - (h1/2)|p~|^2 - (h2/2)|G~|^2 + 0.2785 eps_v + (h1/2)|p|^2 + h2 |G|^2",
+                        printed, derived,
+                        show=(_EQ30_SHOW.format(g=r"h_2", k="0.2785"), _EQ30_SHOW.format(g=r"\tfrac{h_2}{2}", k=r"\kappa")),
+                        ok="(30) as printed is what (28)-(29) give",
+                        looser="(28)-(29) give (h2/2)|G|^2, as for p, and Lemma 1 gives kappa = W(1/e): the printed "
+                               "right side exceeds the derived one by {gap} >= 0 (SymPy), so the printed line is true "
+                               "and follows from (29), but is looser than the derived one",
+                        bad="the printed right side is below the derived one by {gap}: it does not follow from (29)")
     rng = _rng()
     parts = rng.uniform(0, 10, (SAMPLES, 3))
     coeffs = rng.uniform(0.01, 100, (SAMPLES, 3))
@@ -300,10 +330,21 @@ def eq31_theorem1(ctx: Context):
     b = val.bounds[ctx.params.controller.regressor]
     mu2_printed = kappa * S.eps_v + S.h1 / 2 * dot(p_vec, p_vec) + S.h2 * dot(G_vec, G_vec)
     mu2_derived = kappa * S.eps_v + S.h1 / 2 * dot(p_vec, p_vec) + S.h2 / 2 * dot(G_vec, G_vec)
-    yield Check("31", "mu2 = 0.2785 eps_v + (h1/2) p^T p + h2 G^T G", "erratum",
-                f"follows (30): the derived mu2 has (h2/2) G^T G; for this params file mu2 = {b.mu2:.6g} "
-                f"(printed form: {b.mu2_printed:.6g}); mu1 = min(2 eta gamma0, h1 gamma1, h2 gamma2) = {b.mu1:.6g} as printed",
-                tex(mu2_printed), tex(mu2_derived), corrected=tex(mu2_derived))
+    paper = ctx.params.scenario.paper_section5
+    units = (dict(assumption=units_assumption(ctx.params),
+                  holds_for="the verdict for every reading and eps0 (the gap is >= 0 symbolically); the numbers: "
+                            + units_range(ctx.params, ("mu2", "mu2_printed"))) if paper else {})
+    c = compare_bound("31", "mu2 = 0.2785 eps_v + (h1/2) p^T p + h2 G^T G",
+                      mu2_printed.subs(kappa, KAPPA_PRINTED), mu2_derived.subs(kappa, lemma1_kappa()),
+                      show=(r"\mu_2 = 0.2785\,\varepsilon_v + \tfrac{h_1}{2}p^Tp + h_2\mathcal{G}^T\mathcal{G}",
+                            r"\mu_2 = \kappa\varepsilon_v + \tfrac{h_1}{2}p^Tp + \tfrac{h_2}{2}\mathcal{G}^T\mathcal{G}"),
+                      ok="mu2 as printed is what (30) gives",
+                      looser="follows the printed (30): the derived mu2 has kappa = W(1/e) and (h2/2) G^T G, the printed "
+                             "one exceeds it by {gap} >= 0 (SymPy), a valid but looser offset; for this params file "
+                             f"mu2 = {b.mu2:.6g} (printed form: {b.mu2_printed:.6g}); mu1 = min(2 eta gamma0, h1 gamma1, "
+                             f"h2 gamma2) = {b.mu1:.6g} as printed",
+                      bad="the printed mu2 is below the derived one by {gap}")
+    yield dataclasses.replace(c, **units)
     sol = theorem1_comparison()
     same = is_zero(sol.V - sol.printed)
     yield Check("Theorem 1", "V2(t) <= e^{-mu1 t}[V2(0) - mu2/mu1] + mu2/mu1 from V2' <= -mu1 V2 + mu2",
@@ -311,6 +352,9 @@ def eq31_theorem1(ctx: Context):
                 "SymPy's dsolve of V' = -mu1 V + mu2, V(0) = V0 equals the printed solution (comparison lemma)",
                 tex(sol.printed), tex(sol.V), corrected="" if same else tex(sol.V))
     bound_ok = is_zero(sol.s_limit - theorem1_bound_printed())
+    units = (dict(assumption=units_assumption(ctx.params),
+                  holds_for="the verdict (lim sup, not lim) for every reading and eps0; the numbers: "
+                            + units_range(ctx.params, ("s_bound", "s_bound_printed"))) if paper else {})
     yield Check("23", "lim_{t->oo} |s(t)| <= sqrt(2 eta mu2/mu1)", "erratum",
                 ("s^2/(2 eta) <= V2 and the comparison solution give the printed bound (SymPy: lim sqrt(2 eta V(t)) "
                  "= sqrt(2 eta mu2/mu1)), but for lim sup: " if bound_ok else
@@ -319,7 +363,7 @@ def eq31_theorem1(ctx: Context):
                 f"mu1 = {b.mu1:.6g}, mu2 = {b.mu2:.6g}: bound {b.s_bound:.6g} (printed mu2: {b.s_bound_printed:.6g})",
                 r"\lim_{t\to\infty}|s(t)| \leq \sqrt{2\eta\mu_2/\mu_1}",
                 rf"\limsup_{{t\to\infty}}|s(t)| \leq {tex(sol.s_limit)} = {b.s_bound:.6g}",
-                corrected=r"\limsup_{t\to\infty}|s(t)| \leq \sqrt{2\eta\mu_2/\mu_1}")
+                corrected=r"\limsup_{t\to\infty}|s(t)| \leq \sqrt{2\eta\mu_2/\mu_1}", **units)
     yield Check("Theorem 1", "for the closed loop 'comprised of equations (1), (18)-(22)'", "erratum",
                 "the proof uses the linearized plant (7) (omega1, omega2 constant), not the nonlinear (1)-(4), "
                 "whose input gain omega2 + 2 c0 c_u c1 r^3 x1^2/(J l0^2) makes beta depend on x1",

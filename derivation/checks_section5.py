@@ -15,6 +15,7 @@ from .actuator import feedforward_along_reference, start_command
 from .model import eq2_3_valve_voltages, eq4_contraction_ratios
 from .params import Params
 from .scenario import physical_subs, rho_of_t
+from .sensitivity import admissible_eps0, eps0_interval, fmt_set, start_note, valve_note
 
 # A contraction ratio is a fraction of the rest length: 0 <= eps < 1 is the hard limit of the
 # model; real PAMs reach 0.25-0.35 at most (typical datasheet figure, stated as context).
@@ -118,7 +119,8 @@ def section5_assumptions(ctx: Context):
         ("c4", rf"c_4 = {p.physical.c4:.6g}", f"force offset{unprinted}; cancels in the net moment"),
         ("ts", rf"t_s = {p.simulation.ts:.6g}\ \mathrm{{s}}", "sample period of the firmware step"),
         ("horizon", rf"t_f = {p.simulation.horizon:.6g}\ \mathrm{{s}}",
-         "simulated horizon" + ("; the figures' axis is not printed" if paper else "")),
+         "simulated horizon" + ("; the supplied text of the paper lacks its figures (Figures 2-6 are captions "
+                                "only), whose time axis would give it" if paper else "")),
         ("p_hat(0)", r"\hat p(0) = " + tex(sp.Matrix(p.initial.p_hat).T), f"initial estimate{unprinted}"),
         ("G_hat(0)", r"\hat{\mathcal{G}}(0) = " + tex(sp.Matrix(p.initial.g_hat).T), f"initial estimate{unprinted}"),
         ("phi", rf"\phi = {ctx.values.phi:.6g}", f"one uniform draw in [{p.fault.phi_min:.6g}, {p.fault.phi_max:.6g}] "
@@ -126,8 +128,13 @@ def section5_assumptions(ctx: Context):
                 + ("; the paper does not say whether phi is redrawn" if paper else " (phi_mode = \"constant\")")),
     ]
     tag = "not printed" if paper else "set by this file"
+    adm = admissible_eps0(p)
     for key, derived, why in rows:
-        yield Check(scenario_eq(p), f"{key} ({tag})", "assumption", why, "", derived)
+        claim_tag = "not in the supplied text" if paper and key == "horizon" else tag
+        extra = (dict(assumption=f"eps0 = {p.physical.eps0:.6g} ({tag})",
+                      holds_for=f"admissible eps0: {fmt_set(adm)} (both ratios in [0, 1) along the reference "
+                                f"|theta| <= {_g(abs(p.reference.amplitude))} rad)") if key == "eps0" else {})
+        yield Check(scenario_eq(p), f"{key} ({claim_tag})", "assumption", why, "", derived, **extra)
 
 
 @check
@@ -138,28 +145,40 @@ def section5_plausibility(ctx: Context):
     ph, ref = prm.physical, prm.reference
     sub = physical_subs(prm)
     eps1, eps2 = (sp.lambdify(S.theta, e.subs(sub)) for e in eq4_contraction_ratios())
-    theta_max = ph.l0 / (2 * ph.r)   # eps1 - eps2 = 2 r theta/l0 <= 1 for both in [0, 1]
+    theta_max = ph.l0 / (2 * ph.r)   # eps1 - eps2 = 2 r theta/l0 < 1 for both in [0, 1)
+    tag = "not printed" if prm.scenario.paper_section5 else "set by this file"
     for label, theta in ((f"along the reference |theta| <= A = {_g(abs(ref.amplitude))} rad", ref.amplitude),
                          (f"at x1(0) = {_g(prm.initial.x1)} rad", prm.initial.x1)):
         lo, hi = sorted((eps1(-abs(theta)), eps1(abs(theta))))
         inside = EPS_HARD[0] <= lo and hi < EPS_HARD[1]
+        fits = eps0_interval(prm, abs(theta))
         yield Check(eq, f"contraction ratios eps1, eps2 stay in [0, 1) {label}",
                     "verified" if inside else "erratum",
                     f"theta = +/-{abs(theta):.6g} rad gives eps in [{lo:.6g}, {hi:.6g}] (eps0 = {ph.eps0:.6g}); "
-                    f"both fit in [0, 1) iff r|theta|/l0 <= eps0 < 1 - r|theta|/l0, so for no eps0 unless "
-                    f"|theta| <= l0/(2r) = {theta_max:.6g} rad",
+                    f"both fit in [0, 1) iff r|theta|/l0 <= eps0 < 1 - r|theta|/l0, an interval that is empty "
+                    f"unless |theta| < l0/(2r) = {theta_max:.6g} rad (strict)",
                     rf"|\theta| = {abs(theta):.6g}", rf"\varepsilon \in [{lo:.4g}, {hi:.4g}]",
-                    corrected="" if inside else rf"|\theta| \leq l_0/(2r) = {theta_max:.6g}\ \mathrm{{rad}}")
+                    corrected="" if inside else rf"|\theta| < l_0/(2r) = {theta_max:.6g}\ \mathrm{{rad}}",
+                    assumption=f"eps0 = {ph.eps0:.6g} ({tag})",
+                    holds_for=(f"eps0 in {fmt_set(fits)}" if inside else
+                               f"every eps0 in [0, 1) (no eps0 fits at |theta| = {abs(theta):.6g} rad)" if fits.is_empty
+                               else f"eps0 outside {fmt_set(fits)}")
+                    + ("; the units reading does not enter (only r/l0 does)" if prm.scenario.paper_section5 else ""))
     # valve voltages: pressures are >= 0 only if u_l, u_r >= 0, i.e. |u| <= u0/c_u
     u_max = ph.u0 / ph.c_u
     u_ff = feedforward_along_reference(prm, val.omega1, val.omega2)   # (7) on the reference, rho v + phi = u
     ok_ff = bool(np.max(np.abs(u_ff)) <= u_max)
+    status, note = valve_note(prm, u_max)
+    status = status or ("verified" if ok_ff else "erratum")
+    undecided = (f"; the paper prints neither eps0 nor what d_v is, and the verdict changes with them (ranges "
+                 f"below): the math cannot decide" if status == "assumption" else "")
     yield Check(eq, f"the valves can follow the reference y_d = {yd_text(prm)}: u_l, u_r >= 0 (non-negative pressure)",
-                "verified" if ok_ff else "erratum",
-                f"tracking y_d exactly needs u = (x2d' - omega1 x1d - d_s)/omega2 up to {float(np.max(np.abs(u_ff))):.4g} V; "
-                f"u_l = u0 + c_u u >= 0 and u_r = u0 - c_u u >= 0 allow |u| <= u0/c_u = {u_max:.4g} V",
+                status,
+                f"tracking y_d exactly needs u = (x2d' - omega1 x1d - d_s)/omega2 up to {float(np.max(np.abs(u_ff))):.4g} V "
+                f"at eps0 = {ph.eps0:.6g}; u_l = u0 + c_u u >= 0 and u_r = u0 - c_u u >= 0 allow |u| <= u0/c_u = "
+                f"{u_max:.4g} V{undecided}",
                 r"u_l, u_r \geq 0", rf"\max|u_{{ff}}| = {float(np.max(np.abs(u_ff))):.4g}\ \mathrm{{V}}",
-                corrected="" if ok_ff else rf"|u| \leq u_0/c_u = {u_max:.4g}\ \mathrm{{V}}")
+                corrected="" if status != "erratum" else rf"|u| \leq u_0/c_u = {u_max:.4g}\ \mathrm{{V}}", **note)
     s0, v0, u0_val = start_command(prm, val.phi)
     u_l, u_r = (float(e.subs(sub).subs(S.u, u0_val)) for e in eq2_3_valve_voltages())
     ok0 = min(u_l, u_r) >= 0
@@ -170,4 +189,5 @@ def section5_plausibility(ctx: Context):
                 f"so u_l = {u_l:.6g} V, u_r = {u_r:.6g} V"
                 + ("" if ok0 else f"; {which} is a simulation of the linear model (7), not of a realizable PAM joint"),
                 r"u_l(0), u_r(0)", rf"u_l(0) = {u_l:.4g},\ u_r(0) = {u_r:.4g}",
-                corrected="" if ok0 else r"\text{saturate } |u| \leq u_0/c_u \text{ or start near } y_d(0)")
+                corrected="" if ok0 else r"\text{saturate } |u| \leq u_0/c_u \text{ or start near } y_d(0)",
+                **start_note(prm, u_max))

@@ -6,16 +6,32 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from .checks import Check, Context
+from .checks import STATUSES, Check, Context
 from .params import Params
 from .sampled import sampled_loop_values
 from .scenario import ScenarioValues
+from .sensitivity import DISTURBANCE_READINGS, sensitivity_values
+
+# What each status means (report.md's header, the README and report.json's schema say the same).
+STATUS_DOCS = {
+    "verified": "holds as printed, and is what the derivation gives",
+    "looser": "an inequality that holds as printed but is not the tight one the derivation gives (`derived`)",
+    "erratum": "false as printed; `corrected` is the form the toolkit uses",
+    "assumption": "the math cannot decide (a value the paper does not print), with the reason",
+}
+assert tuple(STATUS_DOCS) == STATUSES
+
+# The units of p's entries: phi = [e2, x1, 1] ('paper') or [e2, x1, x2d'] ('reference'), p^T phi in V.
+P_UNITS = {"paper": "V s/rad, V/rad, V", "reference": "V s/rad, V/rad, V s^2/rad"}
 
 # Every entry of report.json's "values", with its meaning and unit (documented in report.md).
+# Units: rad is kept where it reads naturally (rad = 1 in the dimensional check, tests/test_units.py);
+# ||x|| = sqrt(x1^2 + x2^2) adds rad and rad/s, so it is read in rad with x2 taken per 1 s.
 VALUE_DOCS = {
     "omega1": ("\\omega_1", "coefficient of x1 in (7), derived (5)", "1/s^2"),
     "omega2": ("\\omega_2", "input gain of (7), derived (5)", "1/(V s^2)"),
-    "omega2_printed": ("\\omega_2^{\\mathrm{printed}}", "input gain as printed in (5), k0 = c0", "1/(V s^2)"),
+    "omega2_printed": ("\\omega_2^{\\mathrm{printed}}", "as printed in (5), k0 = c0: with u0 (V) where c_u (V/V) "
+                       "belongs its unit is 1/s^2, not an input gain's 1/(V s^2)", "1/s^2"),
     "eta": ("\\eta", "rho_min omega2, the control direction (13)", "1/(V s^2)"),
     "kappa": ("\\kappa", "Lemma 1's constant W(1/e), exact value", "1"),
     "kappa_printed": ("0.2785", "Lemma 1's constant as printed", "1"),
@@ -23,22 +39,37 @@ VALUE_DOCS = {
     "phi": ("\\phi", "the additive fault drawn for this scenario (6)", "V"),
     "regressor": ("", "the params file's regressor, for which the next entries are given", ""),
     "lambda0": ("\\lambda_0", "constant term of the bound (14)", "V"),
-    "lambda1": ("\\lambda_1", "||x|| term of the bound (14)", "V/rad"),
+    "lambda1": ("\\lambda_1", "||x|| term of the bound (14) (||x|| read in rad, x2 per 1 s)", "V/rad"),
     "lambda2": ("\\lambda_2", "||x||^2 term of the bound (14)", "V/rad^2"),
     "p": ("p", "the true parameter vector of (13), corrected, constant", "per entry"),
     "mu1": ("\\mu_1", "decay rate of (30)-(31)", "1/s"),
-    "mu2": ("\\mu_2", "offset of (30)-(31), derived (h2/2)|G|^2, kappa = W(1/e)", "1/s"),
-    "mu2_printed": ("\\mu_2^{\\mathrm{printed}}", "offset as printed, h2|G|^2, 0.2785", "1/s"),
+    "mu2": ("\\mu_2", "offset of (30)-(31), derived (h2/2)|G|^2, kappa = W(1/e) (unit of V2 = s^2/(2 eta) per s)",
+            "V rad^2/s"),
+    "mu2_printed": ("\\mu_2^{\\mathrm{printed}}", "offset as printed, h2|G|^2, 0.2785", "V rad^2/s"),
     "s_bound": ("\\sqrt{2\\eta\\mu_2/\\mu_1}", "Theorem 1's bound (23) on lim sup |s|", "rad/s"),
     "s_bound_printed": ("", "the same with the printed mu2", "rad/s"),
     "bounds": ("", "the last eight entries for both regressors, 'reference' and 'paper'", ""),
+    "sampled_loop": ("", "the sampled loop's numbers (section below)", ""),
+    "sensitivity": ("", "the paper's file only (else null): eps0's admissible range, the valve range and Theorem 1's "
+                        "numbers under each reading (section below)", ""),
 }
+
+# Units of the sampled-loop table's entries (its section below), checked like VALUE_DOCS.
+SAMPLED_UNITS = {"b": "1/(V s^2)", "ts_b_gamma0": "1", "g_crit": "V", "g_cap": "V", "g_crit_sampled": "V",
+                 "ts_max": "s", "eps_v_min": "V rad/s", "eps_w": "V rad/s", "eps_v": "V rad/s"}
+
+
+def value_unit(key: str, regressor: str) -> str:
+    """The unit of a values entry as the report prints it (p's depends on the regressor)."""
+    return P_UNITS[regressor] if key == "p" else VALUE_DOCS[key][2]
 
 # Units of the parameters that do not depend on the file's length unit.
 _UNITS_FIXED = [
     ("c_u", "V/V"), ("u0", "V"), ("eps0", "1"),
-    ("lambda_s", "1/s"), ("gamma0", "V s/rad"), ("gamma1, gamma2", "estimate units per (s x signal)"),
-    ("h1, h2", "1 (leakage weights; h gamma is a rate in 1/s)"), ("eps_v", "V^2 (scale of s G_hat^T w)"),
+    ("lambda_s", "1/s"), ("gamma0", "V s/rad"),
+    ("gamma1, gamma2", "per entry: estimate unit per (s x unit of s x signal), so that V2 adds V rad^2"),
+    ("h1, h2", "per entry: 1/(s gamma) (h gamma is a rate in 1/s)"),
+    ("eps_v", "V rad/s (the scale of s G_hat^T w in (20))"),
     ("x1, x2", "rad, rad/s"), ("ts, horizon", "s"), ("phi", "V"), ("rho, rho_min", "1"),
 ]
 
@@ -74,12 +105,14 @@ def values_dict(ctx: Context) -> dict:
     out.update(_bound_dict(v.bounds[regressor]))
     out["bounds"] = {k: _bound_dict(b) for k, b in sorted(v.bounds.items())}
     out["sampled_loop"] = sampled_loop_values(ctx.params, v).as_dict()
+    out["sensitivity"] = sensitivity_values(ctx.params)
     return out
 
 
 def report_json(ctx: Context, checks: list[Check]) -> str:
     doc = {"checks": [{"equation": c.equation, "claim": c.claim, "status": c.status, "detail": c.detail,
-                       "paper": c.paper, "derived": c.derived, "corrected": c.corrected} for c in checks],
+                       "paper": c.paper, "derived": c.derived, "corrected": c.corrected,
+                       "assumption": c.assumption, "holds_for": c.holds_for} for c in checks],
            "values": values_dict(ctx)}
     return json.dumps(doc, indent=2, ensure_ascii=True) + "\n"
 
@@ -105,6 +138,7 @@ def sampled_loop_section(sl: dict) -> list[str]:
     "Lemma 1 (eps_s)", "Theorem 1 (sampled)"); the same numbers are report.json's values["sampled_loop"]."""
     def num(x) -> str:
         return "undefined" if x is None else _fmt(x)
+    u = SAMPLED_UNITS
     lines = [
         "", "## Sampled loop (firmware step at ts)", "",
         f"The step runs every $t_s$ = {num(sl['ts'])} s with $v$ held (zero-order hold). Linearized at $s = 0$, "
@@ -112,20 +146,23 @@ def sampled_loop_section(sl: dict) -> list[str]:
         "$t_s b(\\gamma_0 + (\\hat{\\mathcal{G}}^Tw)^2/\\varepsilon) \\leq 1$ with $b = \\bar\\rho\\omega_2$; "
         "$\\varepsilon = \\varepsilon_v$ for `robust = \"paper\"`, $\\varepsilon_s = \\varepsilon_v + "
         "\\min(2t_sb(\\hat{\\mathcal{G}}^Tw)^2, \\varepsilon_w)$ for `robust = \"sampled\"` "
-        f"(this file: `robust = \"{sl['robust']}\"`, $\\varepsilon_w$ = {num(sl['eps_w'])} V^2). "
+        f"(this file: `robust = \"{sl['robust']}\"`, $\\varepsilon_w$ = {num(sl['eps_w'])} {u['eps_w']}). "
         "Numbers in report.json under `sampled_loop`.",
         "", "| key | value | meaning | unit |", "|---|---|---|---|",
-        f"| `b` | {num(sl['b'])} | $\\bar\\rho\\omega_2$, $\\bar\\rho$ = `rho_bar` = {num(sl['rho_bar'])} | 1/(V s^2) |",
-        f"| `ts_b_gamma0` | {num(sl['ts_b_gamma0'])} | $t_sb\\gamma_0$, the feedback's share of the loop gain | 1 |",
+        f"| `b` | {num(sl['b'])} | $\\bar\\rho\\omega_2$, $\\bar\\rho$ = `rho_bar` = {num(sl['rho_bar'])} | {u['b']} |",
+        f"| `ts_b_gamma0` | {num(sl['ts_b_gamma0'])} | $t_sb\\gamma_0$, the feedback's share of the loop gain | "
+        f"{u['ts_b_gamma0']} |",
         f"| `sampled_condition_holds` | {'yes' if sl['sampled_condition_holds'] else 'no'} | $t_sb\\gamma_0 \\leq 1/2$: "
         "the widening alone keeps the condition up to `g_cap` and on to `g_crit_sampled` | |",
         f"| `g_crit` | {num(sl['g_crit'])} | largest $|\\hat{{\\mathcal{{G}}}}^Tw|$ for `robust = \"paper\"` "
-        f"($\\varepsilon_v$ = {num(sl['eps_v'])} V^2) | V |",
-        f"| `g_cap` | {num(sl['g_cap'])} | where $2t_sb(\\hat{{\\mathcal{{G}}}}^Tw)^2$ reaches $\\varepsilon_w$ | V |",
-        f"| `g_crit_sampled` | {num(sl['g_crit_sampled'])} | largest $|\\hat{{\\mathcal{{G}}}}^Tw|$ for `robust = \"sampled\"` | V |",
+        f"($\\varepsilon_v$ = {num(sl['eps_v'])} {u['eps_v']}) | {u['g_crit']} |",
+        f"| `g_cap` | {num(sl['g_cap'])} | where $2t_sb(\\hat{{\\mathcal{{G}}}}^Tw)^2$ reaches $\\varepsilon_w$ | {u['g_cap']} |",
+        f"| `g_crit_sampled` | {num(sl['g_crit_sampled'])} | largest $|\\hat{{\\mathcal{{G}}}}^Tw|$ for `robust = \"sampled\"` | "
+        f"{u['g_crit_sampled']} |",
         "", "Largest $t_s$ and smallest $\\varepsilon_v$ (`robust = \"paper\"`) at $g = |\\hat{\\mathcal{G}}^Tw|$ = "
         "`g_crit` times 1 (the file's own $t_s$, $\\varepsilon_v$) and 10 (`at_g`):",
-        "", "| g / g_crit | g [V] | ts_max [s] | eps_v_min [V^2] |", "|---|---|---|---|",
+        "", f"| g / g_crit | g [{u['g_crit']}] | ts_max [{u['ts_max']}] | eps_v_min [{u['eps_v_min']}] |",
+        "|---|---|---|---|",
     ]
     lines += [f"| {r['g_over_g_crit']} | {num(r['g'])} | {num(r['ts_max'])} | {num(r['eps_v_min'])} |" for r in sl["at_g"]]
     lines += ["", "Theorem 1 with each variant (`bounds`): $\\mu_{2,s} = \\mu_2 + \\kappa\\varepsilon_w$, $\\mu_1$ unchanged.",
@@ -138,10 +175,68 @@ def sampled_loop_section(sl: dict) -> list[str]:
     return lines
 
 
+def count_line(checks: list[Check]) -> str:
+    """'N checks: a verified, b looser, c errata, d assumptions' (the console's and the report's summary)."""
+    n = Counter(c.status for c in checks)
+    return (f"{len(checks)} checks: {n['verified']} verified, {n['looser']} looser, {n['erratum']} errata, "
+            f"{n['assumption']} assumptions")
+
+
+def theorem1_section(vals: dict, checks: list[Check]) -> list[str]:
+    """## Theorem 1: the bound (23) with the printed (30)-(31) beside the tight form the derivation gives."""
+    u = VALUE_DOCS
+    looser = ", ".join(dict.fromkeys(c.equation if not c.equation[0].isdigit() else f"({c.equation})"
+                                     for c in checks if c.status == "looser"))
+    lines = ["", "## Theorem 1: printed and tight bound", "",
+             "The printed (30)-(31) use Lemma 1's 0.2785 and $h_2\\|\\mathcal{G}\\|^2$; the derivation gives "
+             "$\\kappa = W(1/e)$ and $(h_2/2)\\|\\mathcal{G}\\|^2$: the tight form of the same steps, with the "
+             f"bound (14) as the paper chooses it. Both bounds hold (status `looser` at {looser}); the tight one is "
+             "smaller. For the paper's regressor $p_3 := 0$ and "
+             "$|\\dot x_{2,d}|/\\eta$ is in $\\lambda_0$ (erratum at (27)).", "",
+             f"| regressor | `lambda0` [{u['lambda0'][2]}] | `mu1` [{u['mu1'][2]}] | `mu2_printed` [{u['mu2'][2]}] | "
+             f"`mu2` (tight) [{u['mu2'][2]}] | `s_bound_printed` [{u['s_bound'][2]}] | `s_bound` (tight) "
+             f"[{u['s_bound'][2]}] |", "|---|---|---|---|---|---|---|"]
+    for reg, b in vals["bounds"].items():
+        lines.append(f"| {reg} | " + " | ".join(_fmt(b[k]) for k in ("lambda0", "mu1", "mu2_printed", "mu2",
+                                                                     "s_bound_printed", "s_bound")) + " |")
+    return lines
+
+
+def sensitivity_section(sv: dict | None) -> list[str]:
+    """## What the verdicts rest on (the paper's file): eps0, the reading of d_v, the units reading."""
+    if sv is None:
+        return []
+    u = VALUE_DOCS
+    lines = ["", "## What the verdicts rest on: eps0, d_v and the units", "",
+             f"The paper prints neither eps0 (this file assumes {_fmt(sv['eps0'])}) nor what its disturbance "
+             "'d_v' is, and it prints J as '10 Kg.cm'. Admissible eps0: "
+             f"{sv['eps0_admissible']} (both contraction ratios in [0, 1) along the reference). "
+             "Numbers in report.json under `sensitivity`.", "",
+             "Readings of d_v: " + "; ".join(f"`{k}`: {v}" for k, v in DISTURBANCE_READINGS.items()) + ".", "",
+             "The valves along the reference: max $|u_{ff}|$ at the file's eps0 against $u_{max}$, and the admissible "
+             "eps0 for which the feedforward fits:", "",
+             "| units | d_v read as | max abs(u_ff) [V] | u_max [V] | threshold eps0 | fits for eps0 in | saturates for |",
+             "|---|---|---|---|---|---|---|"]
+    for r in sv["valve"]:
+        th = ", ".join(f"{x:.4g}" for x in r["thresholds"]) or "none"
+        lines.append(f"| {r['units']} | `{r['disturbance']}` | {_fmt(r['u_ff_max'])} | {_fmt(r['u_max'])} | {th} | "
+                     f"{r['fits']} | {r['fails']} |")
+    lines += ["", f"Theorem 1 ({sv['regressor']} regressor) under each units reading ('cm': lengths in cm, J in kg cm^2, "
+              "as the file; 'SI': the same printed numbers with lengths in m, J in kg m^2) at the ends of the admissible "
+              "eps0, the file's value and the valve threshold:", "",
+              f"| units | eps0 | at | `omega1` [{u['omega1'][2]}] | `omega2` [{u['omega2'][2]}] | `eta` [{u['eta'][2]}] | "
+              f"`mu2` [{u['mu2'][2]}] | `s_bound` [{u['s_bound'][2]}] | `s_bound_printed` [{u['s_bound'][2]}] |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for r in sv["theorem1"]:
+        lines.append(f"| {r['units']} | {r['eps0']:.4g} | {r['label']} | " + " | ".join(
+            _fmt(r[k]) for k in ("omega1", "omega2", "eta", "mu2", "s_bound", "s_bound_printed")) + " |")
+    return lines
+
+
 def report_md(ctx: Context, checks: list[Check]) -> str:
-    counts = Counter(c.status for c in checks)
     name = Path(ctx.params.path).name
     vals = values_dict(ctx)
+    regressor = ctx.params.controller.regressor
     lines = [
         "<!-- generated by `python -m derivation` (make verify); do not edit -->",
         "# Derivation report",
@@ -150,10 +245,13 @@ def report_md(ctx: Context, checks: list[Check]) -> str:
         f"system with actuator faults*. Scenario: {ctx.params.scenario.name}. Params: `{name}` "
         f"(SHA-256 `{ctx.params.sha256}`).",
         "",
-        f"**{len(checks)} checks: {counts['verified']} verified, {counts['erratum']} errata, "
-        f"{counts['assumption']} assumptions.** Each printed claim is compared with what SymPy derives "
+        f"**{count_line(checks)}.** Each printed claim is compared with what SymPy derives "
         "from the physical model (1)-(4): an equality is verified when the difference simplifies to 0; "
         "an inequality is proved symbolically or sampled densely (seeded, tolerance stated in the check).",
+        "",
+        "Statuses: " + "; ".join(f"**{k}**: {v}" for k, v in STATUS_DOCS.items()) + ". A verdict that rests on "
+        "a value the paper does not print, or on a units reading, names it (`assumption` in report.json) and "
+        "the range of it over which the verdict holds (`holds_for`), computed from the params file.",
         "",
         "## What the toolkit uses",
         "",
@@ -171,21 +269,30 @@ def report_md(ctx: Context, checks: list[Check]) -> str:
         "| key in report.json | symbol | value | meaning | unit |",
         "|---|---|---|---|---|",
     ]
-    for key, (sym, meaning, unit) in VALUE_DOCS.items():
-        shown = "see report.json" if key == "bounds" else _fmt(vals[key])
-        lines.append(f"| `{key}` | {_math(sym)} | {shown} | {meaning} | {unit} |")
-    lines += ["", "| regressor | " + " | ".join(f"`{k}`" for k in ("lambda0", "mu1", "mu2", "s_bound", "s_bound_printed")) + " |",
-              "|---|---|---|---|---|---|"]
-    for reg, b in vals["bounds"].items():
-        lines.append(f"| {reg} | " + " | ".join(_fmt(b[k]) for k in ("lambda0", "mu1", "mu2", "s_bound", "s_bound_printed")) + " |")
+    for key, (sym, meaning, _) in VALUE_DOCS.items():
+        shown = "see report.json" if key in ("bounds", "sampled_loop", "sensitivity") else _fmt(vals[key])
+        lines.append(f"| `{key}` | {_math(sym)} | {shown} | {_cell(meaning)} | {value_unit(key, regressor)} |")
+    lines += theorem1_section(vals, checks)
     lines += sampled_loop_section(vals["sampled_loop"])
-    lines += ["", "## Errata", "", "| eq | printed | corrected | explanation |", "|---|---|---|---|"]
-    for c in checks:
-        if c.status == "erratum":
-            lines.append(f"| {c.equation} | {_cell(_math(c.paper))} | {_cell(_math(c.corrected))} | {_cell(c.detail)} |")
+    lines += sensitivity_section(vals["sensitivity"])
+    lines += ["", "## Errata", "", "Claims false as printed.", "",
+              "| eq | printed | corrected | explanation |", "|---|---|---|---|"]
+    lines += [f"| {c.equation} | {_cell(_math(c.paper))} | {_cell(_math(c.corrected))} | {_cell(c.detail)} |"
+              for c in checks if c.status == "erratum"]
+    lines += ["", "## Looser than derived", "", "True as printed, but not the tight form the derivation gives.", "",
+              "| eq | printed | tight (derived) | explanation |", "|---|---|---|---|"]
+    lines += [f"| {c.equation} | {_cell(_math(c.paper))} | {_cell(_math(c.derived))} | {_cell(c.detail)} |"
+              for c in checks if c.status == "looser"]
+    lines += ["", "## Verdicts that rest on an assumption", "",
+              "| eq | status | claim | rests on | holds for |", "|---|---|---|---|---|"]
+    lines += [f"| {c.equation} | {c.status} | {_cell(c.claim)} | {_cell(c.assumption)} | {_cell(c.holds_for)} |"
+              for c in checks if c.holds_for]
     lines += ["", "## Every check, in the paper's order", ""]
+    first: dict[str, int] = {}
+    for c in checks:                        # one heading per equation: later modules' checks join it
+        first.setdefault(c.equation, len(first))
     current = None
-    for c in checks:
+    for c in sorted(checks, key=lambda c: first[c.equation]):
         if c.equation != current:
             current = c.equation
             title = f"Eq. ({current})" if current[0].isdigit() else current
@@ -196,8 +303,10 @@ def report_md(ctx: Context, checks: list[Check]) -> str:
         if c.paper:
             lines.append(f"  - printed: {_math(c.paper)}")
         if c.derived:
-            lines.append(f"  - derived: {_math(c.derived)}")
+            lines.append(f"  - {'tight (derived)' if c.status == 'looser' else 'derived'}: {_math(c.derived)}")
         lines.append(f"  - {c.detail}")
+        if c.assumption:
+            lines.append(f"  - rests on: {c.assumption}" + (f"; holds for: {c.holds_for}" if c.holds_for else ""))
     lines += ["", "## Units", "", "| parameter | unit |", "|---|---|"]
     lines += [f"| {k} | {_cell(u)} |" for k, u in units(ctx.params)]
     return "\n".join(lines) + "\n"

@@ -51,5 +51,5 @@ g_hat = sp.Matrix(sp.symbols(r"\hat{\mathcal{G}}_1:5", real=True))
 
 # Issue 11: the sampled loop's robust term and the valve limits
 input_gain_max = sp.Symbol("b", positive=True)       # b = rho_bar*omega2 >= rho(t)*omega2, the input gain's bound
-eps_w = sp.Symbol(r"\varepsilon_w", nonnegative=True)  # cap of the widening of eq (20)'s width, V^2
+eps_w = sp.Symbol(r"\varepsilon_w", nonnegative=True)  # cap of the widening of eq (20)'s width, V*rad/s
 u_max = sp.Symbol("u_{max}", positive=True)          # admissible |u|: both valve voltages in range, V

@@ -29,14 +29,34 @@ def test_paper_is_infeasible_within_its_valves():
     f = feasibility(params, ctx.values.omega1, ctx.values.omega2, start_command(params, ctx.values.phi)[2])
     assert f.u_ff_max == pytest.approx(0.61, abs=0.005) and not f.tracking_ok and not f.start_ok
     status = {c.claim.split(":")[0]: c.status for c in checks}
-    assert [c.status for c in checks] == ["verified", "erratum", "erratum", "verified", "verified", "verified"], status
-    assert "0.605" in checks[1].detail and "eps0 = 0.2" in checks[1].detail
+    # tracking: 0.605 V > 0.5 V at the assumed eps0 = 0.2, but it fits from eps0 = 0.662 on (not printed): undecided
+    assert [c.status for c in checks] == ["verified", "assumption", "erratum", "verified", "verified", "verified"], status
+    assert "0.605" in checks[1].detail and "eps0 = 0.2" in checks[1].detail and not checks[1].corrected
+    assert "[0.6623, 0.8)" in checks[1].holds_for and "SI, d_v as d_s" in checks[1].holds_for
+    assert "for every u_l_max >= 1 V" in checks[1].detail
+    assert "every phi in [-0.5, 0.5]" in checks[2].holds_for
+
+
+def test_valve_threshold_per_reading(paper_params):
+    """eps0 where max |u_ff| = u0/c_u: 0.662 (d_v = d_s of (7)), 0.494 (d of (1), derived (5)), 0.750 (printed
+    (5)); at each threshold the feedforward is exactly at the limit, below it the valves saturate."""
+    from derivation.sensitivity import u_ff_max_function, valve_range
+    for reading, expected in (("d_s", 0.6623), ("d, derived (5)", 0.4936), ("d, printed (5)", 0.7495)):
+        vr = valve_range(paper_params, 0.5, reading, "cm")
+        assert len(vr.thresholds) == 1 and vr.thresholds[0] == pytest.approx(expected, abs=5e-5), reading
+        uff = u_ff_max_function(paper_params, reading)
+        x = vr.thresholds[0]
+        assert uff(x)[0] == pytest.approx(0.5, abs=1e-9) and uff(x - 0.01)[0] > 0.5 > uff(x + 0.01)[0]
+    si = valve_range(paper_params, 0.5, "d_s", "SI")          # omega2 100 times larger: fits everywhere
+    assert si.thresholds == () and si.fails.is_empty and si.u_ff_at_file < 0.05
 
 
 def test_joint_is_feasible():
     params, ctx, checks = _actuator_checks(JOINT)
     assert u_max_value(params) == pytest.approx(5.0)
     assert all(c.status == "verified" for c in checks), [(c.claim, c.detail) for c in checks]
+    # another file's eps0 is its own: the range is reported, the verdict stays the file's
+    assert "eps0 = 0.1 (set by this file)" == checks[1].assumption and "[0.04167, 0.3198]" in checks[1].holds_for
 
 
 def test_u_max_follows_an_asymmetric_range(tmp_path):

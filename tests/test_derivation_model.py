@@ -3,11 +3,26 @@ from __future__ import annotations
 
 import math
 
+import pytest
 import sympy as sp
 
 from derivation import symbols as S
 from derivation.model import eq1_theta_ddot, eq5_linearize, eq7_state_space
 from derivation.scenario import scenario_values
+
+
+# The modules whose checks these tests pin down one by one (others, such as a referee's pass, add their own).
+OWN_MODULES = ("derivation.checks_model", "derivation.checks_proof", "derivation.checks_section5",
+               "derivation.checks_actuator", "derivation.checks_sampled")
+
+
+@pytest.fixture(scope="session")
+def own(outcome):
+    """The paper's checks from OWN_MODULES only, in the paper's order: (ctx, checks)."""
+    from derivation.checks import REGISTRY, run_all
+    ctx, _ = outcome
+    run_all(ctx)                                        # imports (registers) every module first
+    return ctx, [c for fn in REGISTRY if fn.__module__ in OWN_MODULES for c in fn(ctx)]
 
 
 def by_claim(checks, equation, fragment):
@@ -61,8 +76,8 @@ def test_eq7_from_5_and_6():
     assert sp.expand(x2_dot - (S.omega1 * S.x1 + S.rho * S.omega2 * S.v + S.phi * S.omega2 + S.d_s)) == 0
 
 
-def test_model_check_statuses(outcome):
-    _, checks = outcome
+def test_model_check_statuses(own):
+    _, checks = own
     assert by_claim(checks, "1", "T = J").status == "erratum"
     assert by_claim(checks, "4", "eps_4").status == "erratum"
     assert by_claim(checks, "4", "does not enter").status == "verified"

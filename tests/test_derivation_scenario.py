@@ -7,6 +7,7 @@ import json
 import pytest
 
 from conftest import mutate_many, run_module
+from test_derivation_model import own  # noqa: F401  (a fixture)
 
 # A joint that is not the paper's: SI units, another reference, fault, disturbance and start.
 OTHER = {
@@ -59,6 +60,9 @@ def test_other_file_has_no_paper_section5_text(other_report):
         assert needle not in raw and needle.replace("\\", "\\\\") not in raw, needle
     assert "Scenario: Test joint" in md
     assert {c["equation"] for c in doc["checks"]} >= {"Scenario", "14", "Lemma 1"}
+    # the readings of the paper's units and of its 'd_v' are the paper's questions, not this file's
+    assert doc["values"]["sensitivity"] is None and "units reading:" not in md and "d_v read as" not in raw
+    assert "What the verdicts rest on" not in md
 
 
 def test_other_file_units_table(other_report):
@@ -94,8 +98,8 @@ def test_realizable_sentence_only_on_failure(tmp_path):
     assert "realizable" not in t0.detail and "simulation" not in t0.detail
 
 
-def test_paper_keeps_its_printed_errata(outcome):
-    ctx, checks = outcome
+def test_paper_keeps_its_printed_errata(own):
+    ctx, checks = own
     # the paper's 66 printed claims, 6 valve-limit checks and 15 of the sampled loop (issue 11)
     assert len(checks) == 87
     assert sum(c.equation == "Actuator" for c in checks) == 6
@@ -107,7 +111,8 @@ def test_paper_keeps_its_printed_errata(outcome):
     assert s5["'the control algorithm (17)-(19) is adopted'"].status == "erratum"
     assert s5["rho = 0.6 + 0.4 e^{-0.5 t} satisfies rho >= rho_min > 0"].status == "verified"
     assert "the paper's Section 5 is a simulation" in next(c.detail for c in s5.values() if "at t = 0" in c.claim)
-    assert sum(c.claim.endswith("(not printed)") for c in s5.values()) == 7
+    assert sum(c.claim.endswith("(not printed)") for c in s5.values()) == 6
+    assert "horizon (not in the supplied text)" in s5     # the figures are missing from the text, not the paper
     from derivation.report import report_md
     units = report_md(ctx, checks).split("## Units")[1]
     assert "| J | kg cm^2 (printed 'Kg.cm') |" in units and "| r, l0 | cm |" in units

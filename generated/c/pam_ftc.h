@@ -6,7 +6,7 @@
  * -ffreestanding do not change them; -ffast-math and x87 excess precision would.
  *
  * Generator: pam-ftc codegen 0.1.0, template pam_ftc.h.j2; CasADi 3.8.2
- * Params:    paper.toml, SHA-256 77c4aa8b4960ed17bb3df582438a5d71ad053291cbed32025fa7cb37c072ad0f
+ * Params:    paper.toml, SHA-256 19f448e83f27103abcdd9eb5388af400bab4dfaf3ab0da48c46252f0e745086a
  * Variant:   regressor "paper", discretization "euler", double precision (double)
  *
  * Robust adaptive fault-tolerant angle-tracking controller for a joint driven by two pneumatic
@@ -100,7 +100,7 @@ typedef double pam_ftc_real;
 #define PAM_FTC_SATURATE 0
 /* For a boot log: which generator made this file, from which params file (SHA-256 of its bytes). */
 #define PAM_FTC_GENERATOR_VERSION "0.1.0"
-#define PAM_FTC_PARAMS_SHA256 "77c4aa8b4960ed17bb3df582438a5d71ad053291cbed32025fa7cb37c072ad0f"
+#define PAM_FTC_PARAMS_SHA256 "19f448e83f27103abcdd9eb5388af400bab4dfaf3ab0da48c46252f0e745086a"
 
 /** Gains of eqs (9), (18)-(22) and the sample period; each must be finite and > 0. */
 typedef struct {
@@ -110,7 +110,7 @@ typedef struct {
     pam_ftc_real gamma2;  /* [1/s per unit of |s|*w] eq (22): adaptation gain of G_hat */
     pam_ftc_real h1;  /* [1] eq (21): leakage of p_hat (p_hat decays at rate h1*gamma1) */
     pam_ftc_real h2;  /* [1] eq (22): leakage of G_hat (G_hat decays at rate h2*gamma2) */
-    pam_ftc_real eps_v;  /* [V^2] eq (20): smoothing width of the robust term tanh(s*G_hat^T w/eps_v) */
+    pam_ftc_real eps_v;  /* [V*rad/s] eq (20): smoothing width of the robust term tanh(s*G_hat^T w/eps_v) */
     pam_ftc_real ts;  /* [s] eq (21-22): sample period: the estimates advance by ts per call */
 } pam_ftc_gains;
 

@@ -1,6 +1,6 @@
 # CMakeLists.txt -- GENERATED FILE, DO NOT EDIT. Regenerate with `make regenerate`.
 # Generator: pam-ftc codegen 0.1.0, template CMakeLists.txt.j2; CasADi 3.8.2
-# Params: paper.toml, SHA-256 77c4aa8b4960ed17bb3df582438a5d71ad053291cbed32025fa7cb37c072ad0f
+# Params: paper.toml, SHA-256 19f448e83f27103abcdd9eb5388af400bab4dfaf3ab0da48c46252f0e745086a
 # Variant: regressor "paper", discretization "euler", single precision
 #
 # Static library target `pam_ftc`; in a firmware project: add_subdirectory(path/to/this/folder)

@@ -6,7 +6,7 @@
  * -ffreestanding do not change them; -ffast-math and x87 excess precision would.
  *
  * Generator: pam-ftc codegen 0.1.0, template pam_ftc.c.j2; CasADi 3.8.2
- * Params:    paper.toml, SHA-256 77c4aa8b4960ed17bb3df582438a5d71ad053291cbed32025fa7cb37c072ad0f
+ * Params:    paper.toml, SHA-256 19f448e83f27103abcdd9eb5388af400bab4dfaf3ab0da48c46252f0e745086a
  * Variant:   regressor "paper", discretization "euler", single precision (float)
  *
  * Robust adaptive fault-tolerant angle-tracking controller for a joint driven by two pneumatic
