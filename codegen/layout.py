@@ -25,7 +25,7 @@ GAINS = [
     Member("gamma2", 1, "1/s per unit of |s|*w", "22", "adaptation gain of G_hat"),
     Member("h1", 1, "1", "21", "leakage of p_hat (p_hat decays at rate h1*gamma1)"),
     Member("h2", 1, "1", "22", "leakage of G_hat (G_hat decays at rate h2*gamma2)"),
-    Member("eps_v", 1, "V^2", "20", "smoothing width of the robust term tanh(s*G_hat^T w/eps_v)"),
+    Member("eps_v", 1, "V*rad/s", "20", "smoothing width of the robust term tanh(s*G_hat^T w/eps_v)"),
     Member("ts", 1, "s", "21-22", "sample period: the estimates advance by ts per call"),
 ]
 
@@ -60,7 +60,7 @@ STEP_OUTPUTS = [*OUTPUT, *(Member(m.name + "_next", m.size, m.unit, m.equation, 
 CONSTANTS = [
     Member("input_gain_max", 1, "1/(V*s^2)", "20, sampled",
            "b = rho_bar*omega2 >= rho(t)*omega2, rho_bar = max(1, rho_inf, rho_inf + rho_amp): input gain bound"),
-    Member("eps_w", 1, "V^2", "20, sampled", "cap of the widening: eps_s = eps_v + min(2*ts*b*(G_hat^T w)^2, eps_w)"),
+    Member("eps_w", 1, "V*rad/s", "20, sampled", "cap of the widening: eps_s = eps_v + min(2*ts*b*(G_hat^T w)^2, eps_w)"),
     Member("u_max", 1, "V", "valve limit", "admissible |v|: u_max = min(u0 - u_l_min, u_l_max - u0)/c_u"),
 ]
 MACROS = {"input_gain_max": "PAM_FTC_INPUT_GAIN_MAX", "eps_w": "PAM_FTC_EPS_W", "u_max": "PAM_FTC_V_MAX"}
