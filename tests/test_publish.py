@@ -193,3 +193,20 @@ def test_waiting_run_says_so(tmp_path):
     assert first.returncode == 0 and second.returncode == 0
     assert "waiting for it to finish" in second.stderr
     assert (tmp_path / "o" / "x").read_text() == "second" and leftovers(tmp_path) == []
+
+
+def test_firmware_pil_killed_while_publishing_keeps_old_folder(tmp_path):
+    """build/firmware is published whole: a kill after the run staged its set leaves the old folder."""
+    out = tmp_path / "fw"
+    args = ["-m", "firmware", "pil", "--out", str(out), "--cases", "10", "--reps", "1", "--timed", "50",
+            "--no-contraction"]
+    first = run(args)
+    assert first.returncode == 0, first.stderr[-2000:]
+    (out / "report.json").write_text('{"old": true}\n')
+    old = digest(out)
+    res = run(args, env_kill="staged")
+    assert res.returncode == -signal.SIGKILL, res.stderr[-2000:]
+    assert digest(out) == old
+    again = run(args)
+    assert again.returncode == 0 and "removed the unfinished output" in again.stderr, again.stderr[-2000:]
+    assert '"old"' not in (out / "report.json").read_text() and leftovers(tmp_path) == []
