@@ -17,8 +17,8 @@ the marker's is swapped in), saying so. So a set with several folders is never l
 next run starts, nothing is ever deleted before its replacement is in place, and no staging
 folder survives the next run. An exception or Ctrl-C removes the staging folder and leaves the old set.
 
-Concurrent runs on one output are serialized: the second waits (and says so) on an flock of the
-output's parent folder, so no lock file is left behind.
+Concurrent runs on one output set are serialized: the second waits (and says so) on an flock of
+the set's lock file under build/.locks (never in an output folder); other sets are not held up.
 """
 from __future__ import annotations
 
@@ -102,7 +102,8 @@ def digest(folder: Path, skip: Sequence[str] = ()) -> str:
     at its top level left out); of its bytes if ``folder`` is a file."""
     h = hashlib.sha256()
     if folder.is_file():
-        return hashlib.sha256(folder.read_bytes()).hexdigest()
+        _feed(h, folder)
+        return h.hexdigest()
     if not folder.is_dir():
         return "missing"
     for root, dirs, files in os.walk(folder):
@@ -113,24 +114,45 @@ def digest(folder: Path, skip: Sequence[str] = ()) -> str:
         dirs.sort()
         for name in sorted(files):
             rel = (rel_root / name).as_posix()
-            h.update(rel.encode() + b"\0" + (Path(root) / name).read_bytes() + b"\0")
+            h.update(rel.encode() + b"\0")
+            _feed(h, Path(root) / name)
+            h.update(b"\0")
     return h.hexdigest()
+
+
+def _feed(h, path: Path) -> None:
+    """Hash a file in 1 MiB blocks (a campaign's CSV may be hundreds of MB)."""
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
 
 
 def _stage_prefix(names: Sequence[str]) -> str:
     return ".staging-" + "+".join(names) + "-"
 
 
+def lock_path(parent: Path, names: Sequence[str]) -> Path:
+    """The lock file of one output set: under the checkout's build/.locks, named by a hash of the
+    set's resolved paths (so no lock file ever sits in an output folder such as generated/)."""
+    from .cli import BUILD
+    key = "\0".join([str(Path(parent).resolve()), *sorted(names)])
+    return BUILD / ".locks" / f"{hashlib.sha256(key.encode()).hexdigest()[:24]}.lock"
+
+
 @contextlib.contextmanager
-def locked(parent: Path, tool: str) -> Iterator[None]:
-    """An exclusive flock of ``parent`` (a folder) for the duration; says so when it has to wait."""
+def locked(parent: Path, tool: str, names: Sequence[str] = ()) -> Iterator[None]:
+    """An exclusive flock of the output set ``parent/names`` for the duration; says so when it has to
+    wait. Another set in the same folder (build/ holds several) is not held up."""
     parent.mkdir(parents=True, exist_ok=True)
-    fd = os.open(parent, os.O_RDONLY)
+    path = lock_path(parent, names)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            print(f"{tool}: another run is writing into {parent}; waiting for it to finish", file=sys.stderr)
+            shown = ", ".join(str(Path(parent) / n) for n in names) or str(parent)
+            print(f"{tool}: another run is writing {shown}; waiting for it to finish", file=sys.stderr)
             fcntl.flock(fd, fcntl.LOCK_EX)
         yield
     finally:
@@ -153,8 +175,9 @@ def repair(parent: Path, names: Sequence[str], tool: str, keep: Sequence[str] = 
                         and (stage / n).exists() and digest(stage / n, keep) == want[n]]
                 for n in done:
                     _swap_in(stage / n, parent / n, keep)
-                print(f"{tool}: completed the publication of an interrupted run in {parent} "
-                      f"({', '.join(names)})", file=sys.stderr)
+                what = "completed the publication of an interrupted run" if done else \
+                    "removed what an interrupted run left after publishing"
+                print(f"{tool}: {what} in {parent} ({', '.join(names)})", file=sys.stderr)
         else:
             print(f"{tool}: removed the unfinished output of an interrupted run: {stage}", file=sys.stderr)
         shutil.rmtree(stage, ignore_errors=True)
@@ -191,7 +214,7 @@ def publishing(parent: Path, names: Sequence[str], tool: str, keep: Sequence[str
     keep: entries of the old folders that are not part of the set (compile caches) and move over."""
     parent = Path(parent)
     entries = [*names, *files]
-    with locked(parent, tool):
+    with locked(parent, tool, entries):
         repair(parent, entries, tool, keep)
         stage = Path(tempfile.mkdtemp(prefix=_stage_prefix(entries) + f"{os.getpid()}-", dir=parent))
         try:

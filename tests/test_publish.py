@@ -83,6 +83,8 @@ def test_codegen_killed_at_each_instant(point, codegen_sets, tmp_path):
     assert again.returncode == 0, again.stderr
     if point == "staged":
         assert "removed the unfinished output" in again.stderr, again.stderr
+    elif point == "published":
+        assert "removed what an interrupted run left after publishing" in again.stderr, again.stderr
     else:
         assert "completed the publication of an interrupted run" in again.stderr, again.stderr
     assert snapshot(out, ["c", "c_f32"]) == sets["old"] and leftovers(out) == []
