@@ -177,7 +177,8 @@ QUICK_HORIZON = 2.0     # s: --quick runs at most this much of the closed loop
 
 
 def run(params, quick: bool = False, calls: int | None = None, repeats: int | None = None,
-        sections: tuple = ("step", "closed_loop", "tools"), keep: Path | None = None) -> dict:
+        sections: tuple = ("step", "closed_loop", "tools"), keep: Path | None = None,
+        campaign_scales: tuple | None = None) -> dict:
     """Every requested section for one params file (derivation.cli.load_checked)."""
     trees = Trees.of(params)
     calls = calls or (20_000 if quick else 1_000_000)
@@ -210,6 +211,9 @@ def run(params, quick: bool = False, calls: int | None = None, repeats: int | No
         result["closed_loop"] = (bench_closed_loop(params, work, horizon, 2 if quick else 3, trees)
                                  if "closed_loop" in sections else None)
         result["tools"] = bench_tools(params, 1 if quick else 3) if "tools" in sections else None
+        from .campaign_scale import SCALES, bench_campaign       # issue 13 item 4; skipped by --quick
+        result["campaign"] = (bench_campaign(params, campaign_scales or SCALES)
+                              if "campaign" in sections and not quick else None)
     finally:
         if not keep:
             shutil.rmtree(work, ignore_errors=True)

@@ -16,7 +16,7 @@ from derivation.params import DEFAULT_PARAMS
 
 from . import QUICK_HORIZON, ROOT, rate, run
 
-SECTIONS = ("step", "closed_loop", "tools", "m4")   # m4 is skipped by --quick
+SECTIONS = ("step", "closed_loop", "tools", "m4", "campaign")   # m4 and campaign are skipped by --quick
 CALLS_MAX, REPEATS_MAX = 100_000_000, 1000
 EPILOG = ("exit status: 0 success; 1 the variants disagree on the outputs, or a step failed; 2 the "
           "params file or an option is invalid (nothing written); 130 interrupted")
@@ -136,6 +136,21 @@ def check_args(args, sections: tuple) -> Path:
     return args.out
 
 
+def _scales(text: str | None) -> tuple | None:
+    """--campaign-scales as a tuple of scenario counts (UsageError: exit 2)."""
+    from derivation.cli import UsageError
+    from derivation.params import SCENARIOS_MAX
+    if text is None:
+        return None
+    try:
+        scales = tuple(int(x) for x in text.split(","))
+    except ValueError:
+        scales = ()
+    if not scales or not all(1 <= n <= SCENARIOS_MAX for n in scales):
+        raise UsageError(f"--campaign-scales = {text[:80]}: comma-separated scenario counts in 1..{SCENARIOS_MAX}")
+    return scales
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench", description=__doc__.split("\n")[0], epilog=EPILOG)
     ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: params/paper.toml)")
@@ -151,6 +166,8 @@ def main(argv: list[str] | None = None) -> int:
                          "counts are the same as in a full run); the M4 section is read from the firmware report")
     ap.add_argument("--sections", default=",".join(SECTIONS),
                     help=f"comma-separated subset of {','.join(SECTIONS)} (default: all)")
+    ap.add_argument("--campaign-scales", default=None, metavar="N,N,...",
+                    help="scenario counts of the campaign section (default 10000,100000; add 1000000 for 10^6)")
     ap.add_argument("--keep-build", type=Path, default=None, metavar="DIR",
                     help="build in DIR and keep it (default: a temporary folder under build/bench/, or "
                          "build/<params stem>/bench/ for another file than params/paper.toml, removed)")
@@ -159,6 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     from derivation.cli import check_out, default_out, load_checked
     from derivation.report import write_atomic
     out = check_args(args, sections)
+    scales = _scales(args.campaign_scales)
     if args.keep_build is not None:
         check_out(args.keep_build, "--keep-build")
     params = load_checked(args.params)
@@ -166,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
         out = default_out(params, ROOT / "build" / "bench.json", "bench.json")
     check_out(out.parent, "--out's folder")
     result = run(params, quick=args.quick, calls=args.calls, repeats=args.repeats, sections=sections,
-                 keep=args.keep_build)
+                 keep=args.keep_build, campaign_scales=scales)
     write_atomic({out: json.dumps(result, indent=1, allow_nan=False) + "\n"})
     m = result["machine"]
     lines = [f"pam-ftc bench{' (quick)' if result['quick'] else ''}: {m['cpu']} ({m['cpus']} CPUs), load "
@@ -180,6 +198,9 @@ def main(argv: list[str] | None = None) -> int:
         lines += loop_table(result["closed_loop"], result["inputs"]) + [""]
     if result.get("tools"):
         lines += tools_table(result["tools"]) + [""]
+    if result.get("campaign"):
+        from .campaign_scale import campaign_table
+        lines += campaign_table(result["campaign"]) + [""]
     lines += cost_floor_lines(result["cost_floor"])
     if result["targets"]:
         lines.append("Targets (goals, not assertions)")

@@ -230,21 +230,27 @@ def test_summary_of_no_scenarios_is_json():
     assert "n/a" in campaign.summary_md([s], "empty") and "| paper | sampled |" in campaign.summary_md([s], "empty")
 
 
-def test_failure_before_writing_writes_nothing(tmp_path, monkeypatch):
-    path = short_file(tmp_path, horizon="0.2")
-    first = run_batch(path, draw(load_params(path), 4), "reference")
-    calls = []
+def test_failure_mid_campaign_keeps_the_old_set(tmp_path, monkeypatch):
+    """The second variant fails after the first one's CSV streamed into the stage: exit 1, the old set
+    untouched, and no staging folder left."""
+    from simulation import campaign_cli
+    path = short_file(tmp_path, horizon="0.05")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "summary.md").write_text("old\n")
+    calls, real = [], campaign_cli.run_variant
 
-    def fake(params_path, reg, *args):
+    def failing(client, key, n, reg, *args, **kwargs):
         calls.append(reg)
         if len(calls) > 1:
             raise RuntimeError("worker lost")
-        return {k: first[k] for k in COLUMNS}
-    monkeypatch.setattr(campaign, "run_campaign", fake)
-    out = tmp_path / "out"
-    assert campaign.run(["--params", path, "--scenarios", "4", "--out", str(out), "--quiet"]) == 1
-    assert calls == ["reference", "paper"] and not out.exists()
-    assert math.isfinite(first["bound_s"][0])
+        return real(client, key, n, reg, *args, **kwargs)
+    monkeypatch.setattr(campaign_cli, "run_variant", failing)
+    argv = ["--params", path, "--scenarios", "4", "--workers", "1", "--out", str(out), "--quiet", "--no-plots"]
+    assert campaign.run(argv) == 1
+    assert calls == ["reference", "paper"]
+    assert [p.name for p in out.iterdir()] == ["summary.md"] and (out / "summary.md").read_text() == "old\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "short.toml"]
 
 
 def test_kernel_chattering_is_the_metric_on_recorded_runs(tmp_path):
@@ -348,3 +354,26 @@ def test_one_robust_term_keeps_one_file_per_regressor(tmp_path):
     assert "Both robust terms" not in (out / "summary.md").read_text()
     bad = run_module("simulation.campaign", "--robust", "widened", "--out", str(tmp_path / "o"))
     assert bad.returncode == 2 and "--robust" in bad.stderr and not (tmp_path / "o").exists()
+
+
+def test_streamed_draws_and_csv_are_the_whole_set(tmp_path):
+    """What streaming relies on: any slice drawn alone is the same numbers as that slice of the whole
+    draw (with and without the piecewise table), and a CSV fed batches out of order is the same bytes
+    as the whole set written at once."""
+    from simulation.campaign_draw import draw_ids, draw_plan, draw_slice
+    from simulation.campaign_io import CsvStream, csv_text
+    for phi in ('["constant", "piecewise", "slow"]', '["slow", "constant"]'):
+        params = load_params(short_file(tmp_path, "p", phi_profiles=phi))
+        whole, plan = draw(params, 1000), draw_plan(params, 1000)
+        for lo, hi in ((0, 1), (1, 2), (333, 999), (999, 1000)):
+            part = draw_slice(params, plan, lo, hi)
+            assert all(np.array_equal(whole[k][lo:hi], part[k]) for k in whole)
+        picked = draw_ids(params, plan, [998, 3, 500])
+        assert all(np.array_equal(whole[k][[998, 3, 500]], picked[k]) for k in whole)
+    path = short_file(tmp_path, horizon="0.02")
+    res = run_batch(path, draw(load_params(path), 7), "paper")
+    batches = [{k: res[k][i:i + 3] for k in COLUMNS} for i in (0, 3, 6)]
+    out = CsvStream(tmp_path / "r.csv", [0, 3, 6])
+    assert [out.add(batches[i]) for i in (2, 0, 1)] == [0, 1, 2]
+    out.close()
+    assert (tmp_path / "r.csv").read_bytes() == csv_text(res).encode()
