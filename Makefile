@@ -10,7 +10,7 @@ STAMP   := $(VENV)/.installed
 PARAMS  ?= params/paper.toml
 REFERENCE := params/paper.toml
 
-.PHONY: all verify regenerate simulate campaign bench check-generated firmware pil fuzz cppcheck test system-deps clean distclean help
+.PHONY: all verify regenerate simulate campaign bench check-generated firmware pil fuzz cppcheck prove test system-deps clean distclean help
 
 all: verify regenerate simulate  ## the main job: verify the paper, regenerate the C, simulate the params file's scenario (PARAMS=F: build/<stem>/)
 
@@ -52,6 +52,9 @@ fuzz: $(STAMP)  ## libFuzzer over pam_ftc_step, both builds, >= 10^6 executions 
 
 cppcheck: $(STAMP)  ## cppcheck --enable=all with the MISRA addon over the generated C (0 errors)
 	$(PY) tools/cppcheck_report.py --params $(PARAMS)
+
+prove: $(STAMP)  ## Frama-C Eva + WP over both builds, every input: no run-time errors and the ACSL contract; prints N/N properties proven (exit 0 only if all)
+	$(PY) -m prove --params $(PARAMS)
 
 check-generated: $(STAMP)  ## fail (with the diff) if generated/ differs from what the generators write
 	$(PY) -m derivation --quiet --check --params $(REFERENCE)

@@ -27,6 +27,10 @@ have qemu-system-arm || need+=(qemu-system-arm)
 have clang || need+=(clang)
 compgen -G '/usr/lib/llvm-*/lib/clang/*/lib/linux/libclang_rt.fuzzer-x86_64.a' >/dev/null || need+=(libclang-rt-14-dev)
 have cppcheck || need+=(cppcheck)
+# proofs over the generated C: Frama-C 25 (Eva, WP), WP's Why3 and its SMT solver CVC4
+have frama-c || need+=(frama-c-base)
+have why3 || need+=(why3)
+have cvc4 || need+=(cvc4)
 
 if [ "${1:-}" = "--list" ]; then
   printf '%s\n' "${need[@]}"
