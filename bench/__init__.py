@@ -1,6 +1,6 @@
 """Benchmarks of the generated controller (`python -m bench`, see bench/__main__.py).
 
-Four sections, measured in one run and written to one JSON file:
+Six sections, measured in one run and written to one JSON file:
 
 step         the controller step in C: callgrind instructions per call (deterministic, the
              comparison that matters) and median ns per call (noisy on a shared machine: median of
@@ -21,6 +21,10 @@ closed_loop  the params file's horizon at its rate 1/ts: the SIL loop (generated
 tools        wall time of `python -m codegen` and `python -m derivation` on the same params file.
 m4           instructions per step on the emulated Cortex-M4 (firmware/ PIL harness), or what the
              firmware report of the same params file says (--quick).
+cost_floor   issue 12's goals: the M4F instructions per step against 150, and generated/baseline
+             instruction ratios on x86 and the M4F against 1.05.
+campaign     the fault campaign at 10^4 and 10^5 scenarios (short horizon, stated): scenarios per second
+             per core and peak RSS of client and workers (bench/campaign_scale.py; not with --quick).
 
 The generated C is the tree of the params file (codegen.emit.tree_for: generated/ for
 params/paper.toml, build/<stem>/ for any other file); every number of the scenario comes from it.
