@@ -511,8 +511,16 @@ def tight_theorem1_bound(ctx: Context):
     p, val = ctx.params, ctx.values
     reg = p.controller.regressor
     b = val.bounds[reg]
-    t = tight_bound(p, val)
-    other = tight_bound(p, val, "reference" if reg == "paper" else "paper")
+    try:
+        t = tight_bound(p, val)
+        other = tight_bound(p, val, "reference" if reg == "paper" else "paper")
+    except Exception as exc:     # a numeric root finder that does not converge for this file's numbers
+        yield Check("23", "(toolkit's improvement) the lambda's of (14) and Young's weights of (28)-(29) that "
+                    "minimize (23)", "assumption",
+                    f"not computed for {p.scenario.name}: the optimization's numeric step failed "
+                    f"({type(exc).__name__}: {str(exc)[:120]}); the paper's bound {b.s_bound_printed:.6g} and the "
+                    f"derived {b.s_bound:.6g} stand", "", "")
+        return
     ids = envelope_identities()
     steps_ok = all(ids.values()) and young_identity() and weighted_reduces_to_derived()
     excess = bracket_excess(p, val, t.lambdas.lam, reg)

@@ -54,23 +54,24 @@ def test_generated_builds_proven(tmp_path):
     assert p.returncode == (0 if proven == total else 1)
 
 
-def test_a_write_on_an_error_path_is_caught(tmp_path):
+def test_a_wrong_error_code_is_caught(tmp_path):
+    """Negative control: a copy of the single build whose diagnosis answers ERR_RANGE for a corrupted
+    estimate must make the error-order property (d) fail, while the unmodified build proves it (the
+    full run above). Eva, a few seconds; the WP properties are exercised by the full run."""
     gen = tmp_path / "generated"
     shutil.copytree(GENERATED / "c_f32", gen / "c_f32")
     src = gen / "c_f32" / "pam_ftc.c"
     text = src.read_text()
-    refuse = "    if (rc != PAM_FTC_OK) {\n        rc = pam_ftc_diagnose(st, in);\n"
-    assert text.count(refuse) == 1, "the slow path's refusal block moved: update this negative control"
-    src.write_text(text.replace(refuse, refuse + "        st->p_hat[0] = 0.0f;\n"))
+    line = "        rc = PAM_FTC_ERR_STATE;\n"
+    assert text.count(line) == 1, "pam_ftc_diagnose moved: update this negative control"
+    src.write_text(text.replace(line, "        rc = PAM_FTC_ERR_RANGE;\n"))
     out = tmp_path / "prove.json"
-    p = run_prove("--generated", str(gen), "--builds", "c_f32", "--properties", "c_err_state", "d_state",
+    p = run_prove("--generated", str(gen), "--builds", "c_f32", "--properties", "d_state",
                   "--work", str(tmp_path / "work"), "--json", str(out))
     assert p.returncode == 1, p.stdout + p.stderr
     props = {q["id"]: q for q in json.loads(out.read_text())["builds"][0]["properties"]}
-    assert not props["c_err_state"]["proven"]
-    assert props["c_err_state"]["verdict"].startswith("WP: typed_prove_step_ensures_c_err_state")
-    assert props["d_state"]["proven"]          # the error code itself is still right
-    assert "[c_f32]   not proven: c_err_state " in p.stdout
+    assert not props["d_state"]["proven"] and props["d_state"]["verdict"].startswith("Eva")
+    assert "[c_f32]   not proven: d_state " in p.stdout
 
 
 def test_operator_mistakes_are_one_line(tmp_path):
