@@ -64,7 +64,7 @@ system-deps:  ## install the Debian tools make test needs, when missing (apt-get
 	@bash tools/system-deps.sh
 
 test: system-deps $(STAMP) check-generated  ## install what is missing, then run the test suite (includes check-generated)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadfile  # two workers (CI has 2 cores); a test file stays on one worker
 
 clean:  ## remove build outputs and caches (keeps .venv)
 	rm -rf build .pytest_cache *.egg-info
