@@ -3,8 +3,8 @@ the number of scenarios, from real `python -m simulation.campaign` runs.
 
 Each scale is one run, in a subprocess, of one variant (paper regressor, the paper's robust term,
 no figures) on a LocalCluster of one single-threaded worker per core, with --horizon shortened to
-one block of BLOCK samples (0.25 s at the paper's 1 kHz): every batch still allocates its full
-arrays, so the memory is that of a full-horizon run, while the time per scenario is horizon/0.25 s
+one block of BLOCK samples (BLOCK*ts of the params file): every batch still allocates its full
+arrays, so the memory is that of a full-horizon run, while the time per scenario is horizon/(BLOCK*ts)
 times shorter (the kernel's time is linear in the samples; ``full_horizon_scenarios_per_s`` scales
 the measured rate back to the file's [campaign] horizon). The run's own summary.json gives its
 streaming time and the peak RSS (getrusage maxrss) of the client and of the largest worker while
