@@ -214,9 +214,8 @@ def render_tree(params: Params, prefix: str | None = None) -> dict[str, str]:
     for folder, precision in BUILDS.items():
         ctx = context(params, precision)
         if prefix is not None:
-            ctx["outputs"] = {**ctx["outputs"], "regenerate": f"{ctx['outputs']['regenerate']} --prefix {prefix}"
-                              if ctx["outputs"]["regenerate"].startswith("python") else
-                              f"python -m codegen --params {_shown(params)} --prefix {prefix}"}
+            ctx["outputs"] = {**ctx["outputs"],
+                              "regenerate": f"python -m codegen --params {_shown(params)} --prefix {prefix}"}
         for tmpl, name in (("pam_ftc.h.j2", "pam_ftc.h"), ("pam_ftc.c.j2", "pam_ftc.c"),
                            ("CMakeLists.txt.j2", "CMakeLists.txt"), ("DEVIATIONS.md.j2", "DEVIATIONS.md")):
             text = env.get_template(tmpl).render(**ctx, template=tmpl, file=name)
@@ -260,11 +259,9 @@ def write_tree(files: dict[str, str], out: Path) -> None:
     """Publish the rendered build folders (c/, c_f32/) under ``out`` as one all-or-nothing set
     (derivation.publish: staged beside them, fsynced, swapped in under out's lock; a kill leaves the
     old set or the new one, or a half-swapped set the next run completes)."""
-    from derivation.publish import publishing
+    from derivation.publish import publishing, put
     folders = sorted({rel.split("/")[0] for rel in files})
     with publishing(Path(out), folders, "python -m codegen") as stage:
         for rel, text in files.items():
             folder, _, name = rel.partition("/")
-            p = stage[folder] / name
-            p.parent.mkdir(parents=True, exist_ok=True)
-            p.write_text(text, encoding="utf-8", newline="\n")
+            put(stage[folder] / name, text)

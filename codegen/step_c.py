@@ -178,7 +178,7 @@ def step_c(cert: Certificate, prec: Precision) -> StepC:
 
     def ordered(d: dict) -> list[str]:
         return [d[key] for key in sorted(d)]
-    explicit = [lvalues(STEP_INPUTS, INPUT_PREFIX)[i][nz] for i, nz in cert.explicit if STEP_INPUTS[i] not in GAINS]
+    explicit = [inputs[i][nz] for i, nz in cert.explicit if STEP_INPUTS[i] not in GAINS]
     results = [v for (o, nz), v in sorted(pre_out.items()) if o in cert.tested]
     guard = [numerator] if numerator else []
     terms = results + ordered(hi_out) + ordered(lo_out) + ordered(on_out) + ordered(off_out) + explicit + guard \
