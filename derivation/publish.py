@@ -251,9 +251,13 @@ def publish_files(out: Path, files: dict[str, str | bytes], tool: str, keep: Seq
     out = Path(out)
     with publishing(out.parent, [out.name], tool, keep) as stage:
         for rel, data in files.items():
-            p = stage[out.name] / rel
-            p.parent.mkdir(parents=True, exist_ok=True)
-            if isinstance(data, bytes):
-                p.write_bytes(data)
-            else:
-                p.write_text(data, encoding="utf-8", newline="\n")
+            put(stage[out.name] / rel, data)
+
+
+def put(path: Path, data: str | bytes) -> None:
+    """Write one staged file: bytes as they are, text as UTF-8 with \\n line ends (parents created)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if isinstance(data, bytes):
+        path.write_bytes(data)
+    else:
+        path.write_text(data, encoding="utf-8", newline="\n")

@@ -326,15 +326,11 @@ def diff_against_disk(files: dict[Path, str], label=lambda p: p.name) -> list[st
 def write_atomic(files: dict[Path, str | bytes], tool: str = "pam-ftc") -> None:
     """Publish files (text, or bytes such as a PNG) that share one folder as one all-or-nothing set:
     staged, 0644, fsynced, then renamed in under the folder's lock (derivation.publish)."""
-    from .publish import publishing
+    from .publish import publishing, put
     parents = {Path(path).parent for path in files}
     if len(parents) != 1:
         raise ValueError(f"write_atomic: the files of one set share one folder, got {sorted(map(str, parents))}")
     parent = parents.pop()
     with publishing(parent, [], tool, files=[Path(path).name for path in files]) as stage:
         for path, data in files.items():
-            target = stage[Path(path).name]
-            if isinstance(data, bytes):
-                target.write_bytes(data)
-            else:
-                target.write_text(data, encoding="utf-8", newline="\n")
+            put(stage[Path(path).name], data)
