@@ -151,6 +151,9 @@ def stream(client, n_batches: int, submit: Callable[[int], object], where: str, 
             done, _ = wait(list(pending), timeout=POLL, return_when="FIRST_COMPLETED")
         except TimeoutError:
             done = set()
+        except concurrent.futures.CancelledError:      # distributed's FuturesCancelledError: scheduler gone
+            raise ClusterError(f"lost the Dask scheduler at {where} mid-run (the results so far are discarded)"
+                               ) from None
         for fut in done:
             pending.discard(fut)
             try:
