@@ -3,8 +3,9 @@
 - ``controller_law``:  the continuous-time controller (18)-(22): v, s, p_hat_dot, G_hat_dot.
 - ``controller_step``: the sampled controller of the firmware API: v, s now, the estimates one
   sample ahead (Euler or exact leakage), inputs and outputs laid out as codegen/layout.py says.
-- ``closed_loop_rhs``: plant (7) with faults (6) and the Section 5 disturbance, or the nonlinear
-  plant (1)-(4), with the continuous controller and adaptive laws; state [x1, x2, p_hat, G_hat].
+- ``closed_loop_rhs``: plant (7) or (1)-(4) behind the fault (6) and the limited valves
+  (derivation/plant.py), with the continuous controller and adaptive laws; state [x1, x2, p_hat, G_hat].
+- ``valve_function``: the command the valves receive and their two limited voltages, for the records.
 - ``rk4_step``: one fixed-step RK4 step of that right-hand side, from plain SX.
 """
 from __future__ import annotations
@@ -16,7 +17,7 @@ import sympy as sp
 
 from derivation import symbols as S
 from derivation.control_law import TS, control_law, controller_step_program
-from derivation.model import eq7_state_space, nonlinear_x2_dot, eq6_faulty_input
+from derivation.plant import eq2_3_limited_voltages, faulty_command, plant_x2_dot, valve_range
 from derivation.params import Params
 from derivation.scenario import physical_subs, scenario_values, section5_signals
 
@@ -143,8 +144,8 @@ def controller_step_split(regressor: str = "paper", discretization: str = "euler
 def closed_loop_rhs(params: Params, plant: str = "linear", regressor: str | None = None) -> ca.Function:
     """Closed-loop ODE of Section 5: (t, X) -> X_dot with X = [x1, x2, p_hat(3), G_hat(4)].
 
-    plant 'linear' is (7) with the derived omega1, omega2; 'nonlinear' is (1)-(4), with the external
-    disturbance d chosen so that both plants share d_s (then they differ by exactly the remainder of (5)).
+    plant 'linear' is (7) with the derived omega1, omega2; 'nonlinear' is (1)-(4); both driven through
+    the fault (6) and the limited valves, with the friction of derivation/plant.py.
     """
     if plant not in PLANTS:
         raise ValueError(f"plant must be one of {PLANTS}, got {plant!r}")
@@ -161,7 +162,7 @@ def closed_loop_rhs(params: Params, plant: str = "linear", regressor: str | None
     ref = {S.x1d: sig.yd, S.x2d: sig.yd_dot, S.x2d_dot: sig.yd_ddot}
     tr = Translator(mapping)
     tr.symbols[S.v] = tr(law.v.subs(ref).subs(gains))                     # (18), then the faults (6):
-    tr.symbols[S.u] = tr(eq6_faulty_input(S.v).subs({S.rho: sig.rho, S.phi: sig.phi}))
+    tr.symbols[S.u] = tr(faulty_command(S.v, sig.rho, sig.phi))
     xdot = ca.vertcat(X[1], tr(_plant_x2_dot(params, plant)), tr(law.p_hat_dot.subs(ref).subs(gains)),
                       tr(law.g_hat_dot.subs(ref).subs(gains)))
     return ca.Function(f"pam_ftc_closed_loop_{plant}", [t, X], [ca.cse(xdot)], ["t", "X"], ["X_dot"])
@@ -189,23 +190,28 @@ def plant_rhs(params: Params, plant: str = "linear") -> ca.Function:
     t, x, v = ca.SX.sym("t"), ca.SX.sym("x", 2), ca.SX.sym("v")
     sig = section5_signals(params)
     tr = Translator({S.t: t, S.x1: x[0], S.x2: x[1], S.v: v})
-    tr.symbols[S.u] = tr(eq6_faulty_input(S.v).subs({S.rho: sig.rho, S.phi: sig.phi}))
+    tr.symbols[S.u] = tr(faulty_command(S.v, sig.rho, sig.phi))
     return ca.Function(f"pam_ftc_plant_{plant}", [t, x, v], [ca.vertcat(x[1], tr(_plant_x2_dot(params, plant)))],
                        ["t", "x", "v"], ["x_dot"])
 
 
 def _plant_x2_dot(params: Params, plant: str) -> sp.Expr:
-    """x2_dot of plant (7) or of (1)-(4) in x1, x2, t and the applied input u (or v for (7)).
-
-    The nonlinear plant's external disturbance d is chosen so that both share d_s: the derived (5)
-    has d_s = -(b_v/J) x2 - d/J, so d = -J d_s - b_v x2, and the plants differ by exactly (5)'s remainder.
-    """
+    """x2_dot of plant (7) or of (1)-(4) in x1, x2, t and the command u the valves receive: the
+    derivation's chain (derivation/plant.py): valves limited to [u_l_min, u_l_max], friction b_v in d_s
+    unless the file's d_s lumps it."""
     sig, vals = section5_signals(params), scenario_values(params)
-    if plant == "linear":
-        return eq7_state_space(vals.omega1, vals.omega2, sig.d_s)[1].subs({S.rho: sig.rho, S.phi: sig.phi})
-    ph = params.physical
-    d = -ph.J * sig.d_s - ph.b_v * S.x2
-    return nonlinear_x2_dot(S.x1, S.x2, S.u, S.d).subs(physical_subs(params)).subs(S.d, d)
+    return plant_x2_dot(params, plant, S.u, sig.external, vals.omega1, vals.omega2)
+
+
+def valve_function(params: Params) -> ca.Function:
+    """(t, v) -> (u, u_l1, u_l2): the command the valves receive (6) and their limited voltages (2)-(3)."""
+    t, v = ca.SX.sym("t"), ca.SX.sym("v")
+    sig = section5_signals(params)
+    tr = Translator({S.t: t, S.v: v})
+    u = faulty_command(S.v, sig.rho, sig.phi)
+    lo, hi = valve_range(params)
+    volts = [x.subs(physical_subs(params)) for x in eq2_3_limited_voltages(u, lo, hi)]
+    return ca.Function("pam_ftc_valves", [t, v], [tr(u), *map(tr, volts)], ["t", "v"], ["u", "u_l1", "u_l2"])
 
 
 def plant_sample_step(rhs: ca.Function, ts: float, substeps: int) -> ca.Function:

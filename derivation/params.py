@@ -100,6 +100,7 @@ class Physical:
     u0: float
     l0: float
     eps0: float
+    eps_max: float = 1.0   # the muscle's maximum contraction ratio (optional; required where the force fit turns in [0, 1))
 
 
 @dataclass(frozen=True)
@@ -149,9 +150,12 @@ class Fault:
 
 @dataclass(frozen=True)
 class Disturbance:
-    """Section 5: d_s = a_sin*sin(x1)*x2 + a_sgn*sgn(x1*x2)."""
+    """Section 5: d = a_sin*sin(x1)*x2 + a_sgn*sgn(x1*x2), an acceleration (rad/s^2). The plant's d_s of
+    (5) adds the viscous friction -(b_v/J)*x2 to it, unless ``includes_damping`` (optional, default
+    false) declares it the paper's lumped d_s, which already contains the friction (Section 5's reading)."""
     a_sin: float
     a_sgn: float
+    includes_damping: bool = False
 
 
 @dataclass(frozen=True)
@@ -281,6 +285,7 @@ _RULES: dict[tuple[str, str], Callable[[Any], str | None]] = {
     ("physical", "r"): _positive,
     ("physical", "l0"): _positive,
     ("physical", "eps0"): lambda v: None if 0 <= v < 1 else "must satisfy 0 <= eps0 < 1 (a contraction ratio)",
+    ("physical", "eps_max"): lambda v: None if 0 < v <= 1 else "must satisfy 0 < eps_max <= 1 (a contraction ratio)",
     **{("gains", k): _positive for k in _GAINS},
     ("reference", "omega_over_pi"): _nonnegative,
     ("fault", "rho_inf"): _positive,
@@ -377,6 +382,9 @@ def _section(name: str, raw: dict[str, Any], path: Path) -> Any:
     for fname, f in fields.items():
         key = f"{name}.{fname}"
         if fname not in table:
+            if f.default is not dataclasses.MISSING:
+                values[fname] = f.default
+                continue
             raise ParamsError(key, None, "missing", path)
         v = _coerce(key, table[fname], str(f.type), path, (name, fname) in _SINGLE)
         rule = _RULES.get((name, fname))
@@ -386,7 +394,23 @@ def _section(name: str, raw: dict[str, Any], path: Path) -> Any:
     return cls(**values)
 
 
-def _cross_checks(s: dict[str, Any], path: Path) -> None:
+def _contraction_checks(ph: Physical, raw: dict[str, Any], path: Path) -> None:
+    """eps_max above eps0, and given (at or before the turn) wherever the force fit c1 eps^2 + c2 eps + c3
+    turns inside [0, 1): past its vertex the fit rises again, as no muscle does."""
+    vertex = -ph.c2 / (2 * ph.c1) if ph.c1 != 0 else None
+    if vertex is not None and 0 <= vertex < 1:
+        if "eps_max" not in raw:
+            raise ParamsError("physical.eps_max", None, f"required: the force fit c1*eps^2 + c2*eps + c3 turns at "
+                                                         f"eps = {vertex:.4g}, inside [0, 1); give the muscle's maximum "
+                                                         f"contraction (<= {vertex:.4g})", path)
+        if ph.eps_max > vertex:
+            raise ParamsError("physical.eps_max", ph.eps_max, f"lies past the force fit's vertex at eps = {vertex:.4g}, "
+                                                              "where the fit rises again (not a muscle's force)", path)
+    if not ph.eps0 < ph.eps_max:
+        raise ParamsError("physical.eps0", ph.eps0, f"must be < physical.eps_max = {ph.eps_max!r}", path)
+
+
+def _cross_checks(s: dict[str, Any], path: Path, raw_physical: dict[str, Any]) -> None:
     """Rules that relate keys of different sections."""
     fault, sim, camp, act, ph = s["fault"], s["simulation"], s["campaign"], s["actuator"], s["physical"]
     if not act.u_l_min < act.u_l_max:
@@ -394,6 +418,7 @@ def _cross_checks(s: dict[str, Any], path: Path) -> None:
     if not act.u_l_min < ph.u0 < act.u_l_max:
         raise ParamsError("physical.u0", ph.u0, f"the valves' bias must lie inside the range ({act.u_l_min!r}, "
                                                 f"{act.u_l_max!r}) of [actuator]", path)
+    _contraction_checks(ph, raw_physical, path)
     if fault.rho_min > min(fault.rho_inf, fault.rho_inf + fault.rho_amp):
         raise ParamsError("fault.rho_min", fault.rho_min,
                           "must not exceed inf rho(t) = min(rho_inf, rho_inf + rho_amp)", path)
@@ -429,5 +454,5 @@ def load_params(path: Path | str = DEFAULT_PARAMS) -> Params:
     for extra in sorted(set(raw) - set(_SECTIONS)):
         raise ParamsError(f"[{extra}]", "...", f"unknown section (allowed: {', '.join(_SECTIONS)})", path)
     sections = {name: _section(name, raw, path) for name in _SECTIONS}
-    _cross_checks(sections, path)
+    _cross_checks(sections, path, raw.get("physical", {}))
     return Params(**sections, path=str(path), sha256=hashlib.sha256(data).hexdigest())

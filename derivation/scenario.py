@@ -73,17 +73,21 @@ def eq14_lambdas(params: Params, eta: float, regressor: str) -> tuple[float, flo
     For the paper's regressor phi = [e2, x1, 1] the true p is [lambda_s/eta, omega1/eta, 0] and the
     reference acceleration -x2d_dot/eta (|x2d_dot| <= A omega^2) is lumped into lambda0 instead.
     """
+    from .plant import damping_rate
     f, dist, ref = params.fault, params.disturbance, params.reference
     return eq14_lambdas_of(max(abs(f.phi_min), abs(f.phi_max)), f.rho_min, dist.a_sin, dist.a_sgn, eta,
-                           ref.amplitude, ref.omega, regressor)
+                           ref.amplitude, ref.omega, regressor, damping_rate(params))
 
 
-def eq14_lambdas_of(phi_abs, rho_min, a_sin, a_sgn, eta, amplitude, omega, regressor: str):
-    """Eq (14)'s lambda0, lambda1, lambda2 from the bounds of the faults and disturbance (arrays allowed)."""
+def eq14_lambdas_of(phi_abs, rho_min, a_sin, a_sgn, eta, amplitude, omega, regressor: str, damping=0.0):
+    """Eq (14)'s lambda0, lambda1, lambda2 from the bounds of the faults and disturbance (arrays allowed).
+
+    ``damping`` is the b_v/J of the plant's d_s (0 when the file's d_s lumps it): |-(b_v/J) x2| <=
+    (b_v/J)||x|| adds to lambda1."""
     lam0 = phi_abs / rho_min + np.abs(a_sgn) / eta
     if regressor == "paper":
         lam0 = lam0 + np.abs(amplitude) * omega**2 / eta
-    return lam0, np.abs(a_sin) / eta, 0.0 * lam0
+    return lam0, (np.abs(a_sin) + damping) / eta, 0.0 * lam0
 
 
 def theorem1_p(eta, omega1, lambda_s, regressor: str) -> tuple:
@@ -136,13 +140,16 @@ def scenario_values(params: Params) -> ScenarioValues:
 @dataclass(frozen=True)
 class Section5Signals:
     """Section 5's exogenous signals as SymPy expressions with this file's numbers: functions of t
-    (reference and its derivatives, rho) and of the state (d_s); phi is the drawn constant."""
+    (reference and its derivatives, rho) and of the state (the file's disturbance ``external``, and
+    d_s of (5) as the plant sees it, friction included: derivation.plant.plant_d_s); phi is the drawn
+    constant."""
     yd: sp.Expr
     yd_dot: sp.Expr
     yd_ddot: sp.Expr
     rho: sp.Expr
     phi: float
     d_s: sp.Expr
+    external: sp.Expr
 
 
 def section5_disturbance(a_sin, a_sgn) -> sp.Expr:
@@ -155,5 +162,7 @@ def section5_signals(params: Params) -> Section5Signals:
     ref, f, dist = params.reference, params.fault, params.disturbance
     yd = ref.amplitude * sp.cos(sp.Float(ref.omega) * S.t)
     rho = f.rho_inf + f.rho_amp * sp.exp(-f.rho_rate * S.t)
-    d_s = section5_disturbance(dist.a_sin, dist.a_sgn)
-    return Section5Signals(yd, sp.diff(yd, S.t), sp.diff(yd, S.t, 2), rho, phi_value(params), d_s)
+    from .plant import plant_d_s
+    external = section5_disturbance(dist.a_sin, dist.a_sgn)
+    return Section5Signals(yd, sp.diff(yd, S.t), sp.diff(yd, S.t, 2), rho, phi_value(params),
+                           plant_d_s(params, external), external)
