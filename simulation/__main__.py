@@ -1,5 +1,9 @@
 """`python -m simulation` (= make simulate): the params file's scenario in closed loop, Theorem 1 along it.
 
+Every plant is driven through the derivation's chain (derivation/plant.py): the fault (6), the valves
+limited to [actuator]'s range, the friction b_v; the summary gives, per run, the samples with a valve
+at a limit, the largest |u| requested and the contraction range reached.
+
 Runs the file's scenario for both plants (linear (7), nonlinear (1)-(4)) and both regressors
 (paper, reference), each with the continuous-time law integrated with the plant and with the
 generated C controller sampled at 1/ts, and the single-precision C against the double one; writes
@@ -33,7 +37,8 @@ EPILOG = """exit status:
   0    every run completed (findings such as a diverging closed loop included: summary.md/json list them)
   1    an internal failure
   2    a bad params file or option (one line on stderr; nothing written)
-  3    with --strict only: some closed loop stopped early (diverged) or does not end inside --band
+  3    with --strict only: some closed loop stopped early (diverged), does not end inside --band, or
+       leaves the muscle's contraction range [0, eps_max]
   130  interrupted (the outputs are either the old ones or the new ones)"""
 VARIANTS = [(plant, reg) for plant in ("linear", "nonlinear") for reg in ("paper", "reference")]
 
@@ -104,13 +109,32 @@ def _chattering_sentence(rows: list[dict]) -> str:
             + f". The continuous law on the same grid: {cont} such samples.")
 
 
+def _valve_sentence(rows: list[dict]) -> str:
+    """Where the valves were at a limit and the contraction left the muscle's range, per run."""
+    v0 = rows[0]["sampled"]["valve"]
+    parts = [f"{r['plant']}/{r['regressor']} {k}: {r[k]['valve']['limited_samples']} of {r[k]['valve']['samples']} "
+             f"(max |u| requested {_f(r[k]['valve']['max_abs_u'], '.3g')} V)"
+             for r in rows for k in ("continuous", "sampled")]
+    text = (f"Valves (u_l = u0 +- c_u u limited to [{v0['range_v'][0]:g}, {v0['range_v'][1]:g}] V, in every plant): "
+            "samples with a valve at a limit, " + "; ".join(parts) + ".")
+    out = [f"{r['plant']}/{r['regressor']} {k} ({r[k]['contraction']['outside_samples']} samples from "
+           f"t = {r[k]['contraction']['first_outside_s']:.4g} s, reached [{r[k]['contraction']['reached'][0]:.3g}, "
+           f"{r[k]['contraction']['reached'][1]:.3g}])"
+           for r in rows for k in ("continuous", "sampled") if r[k]["contraction"]["outside_samples"]]
+    if out:
+        lo, hi = rows[0]["sampled"]["contraction"]["range"]
+        text += (f" Contraction ratios eps0 +- r x1/l0 outside the muscle's [{lo:g}, {hi:g}] (the force model (4) "
+                 "does not describe the muscle there): " + "; ".join(out) + ".")
+    return text
+
+
 def markdown(summary: dict) -> str:
     rows = summary["runs"]
     stops = _stops(summary)
     where = (f"t in [{summary['horizon'] / 2:g}, {summary['horizon']:g}] s" if not stops
              else "the second half of each run (some stopped early, see below)")
     head = ("| plant | regressor | RMS e1 [rad] | max e1 [rad] | max v [V] | enters band [s] | lim sup s "
-            "| bound (23) | Theorem 1 (continuous) |\n|---|---|---|---|---|---|---|---|---|")
+            "| bound (23) | Theorem 1 (continuous-time law) |\n|---|---|---|---|---|---|---|---|---|")
     lines = [f"{summary['scenario']} ({summary['params']}): ts = {summary['ts']:g} s, "
              f"horizon {summary['horizon']:g} s, "
              f"{summary['substeps']} RK4 sub-steps of the plant per sample.", "",
@@ -129,6 +153,8 @@ def markdown(summary: dict) -> str:
                 note += "; as printed: " + ("holds" if ap["holds"] else f"violated by {_f(ap['max_excess'], '.3g')}")
         if r["plant"] == "nonlinear":
             note += " (not covered by the proof)"
+        elif c["valve"]["limited_samples"]:
+            note += " (valves at a limit: the proof's plant gets u = rho v + phi unlimited)"
         lines.append(f"| {r['plant']} | {r['regressor']} | {both('rms_e1')} | {both('max_e1')} | {both('max_v')} | "
                      f"{band} | {both('limsup_s')} | {_f(c['theorem1_bound_s'])} | {note} |")
     lines += ["", f"Every closed loop ran to the horizon ({summary['horizon']:g} s)." if not stops else
@@ -139,7 +165,7 @@ def markdown(summary: dict) -> str:
         lines += ["", f"Ending outside the band |e1| <= {summary['band_rad']:g} rad: " + ", ".join(outside) + "."]
     chattered = bool(next(r for r in rows if f"{r['plant']} plant, {r['regressor']} regressor"
                           == summary["figures_variant"])["sampled"]["chattering"]["alternations"])
-    lines += ["", _single_sentence(summary, chattered), "", _chattering_sentence(rows)]
+    lines += ["", _single_sentence(summary, chattered), "", _chattering_sentence(rows), "", _valve_sentence(rows)]
     if summary.get("rate_sweep"):
         lines += [""] + sweep_markdown(summary["rate_sweep"])
     if summary["non_finite"]:
@@ -177,10 +203,12 @@ def run(params, horizon: float, substeps: int, band: float, log=print,
 
 
 def findings(summary: dict) -> list[str]:
-    """What --strict refuses: closed loops that stopped early or do not end inside the band."""
+    """What --strict refuses: closed loops that stopped early, end outside the band or leave [0, eps_max]."""
     out = _stops(summary)
     out += [f"{r['plant']}/{r['regressor']} {k} ends outside the band" for r in summary["runs"]
             for k in ("continuous", "sampled") if not r[k]["ends_in_band"]]
+    out += [f"{r['plant']}/{r['regressor']} {k} leaves the muscle's contraction range" for r in summary["runs"]
+            for k in ("continuous", "sampled") if r[k]["contraction"]["outside_samples"]]
     return out
 
 

@@ -7,7 +7,7 @@ import numpy as np
 from codegen.functions import closed_loop_rhs, controller_law, rk4_step
 from derivation.params import Params
 
-from .sil import reference, variant
+from .sil import reference, valve_records, variant
 
 
 def run_continuous(params: Params, plant: str = "linear", regressor: str | None = None,
@@ -18,7 +18,8 @@ def run_continuous(params: Params, plant: str = "linear", regressor: str | None 
     is large: x1(20 s) agrees with h = ts/4 to 1e-7 rad. Returns t (N+1), x1, x2, p_hat, g_hat and
     the controller's v and s at every grid point, and ``stopped``: None, or for a loop that diverged
     (the integration overflows to inf/NaN) {"t": first grid time with a non-finite value, "reason"};
-    the arrays then end before that time.
+    the arrays then end before that time. ``u``, ``u_l1``, ``u_l2``: the command the valves received
+    and their limited voltages at every grid point (sil.valve_records).
     """
     params = variant(params, regressor)
     h = h or params.simulation.ts / 10
@@ -36,6 +37,7 @@ def run_continuous(params: Params, plant: str = "linear", regressor: str | None 
                      traj[:, 2:5].T, traj[:, 5:9].T, g.lambda_s, g.gamma0, g.gamma1, g.gamma2, g.h1, g.h2, g.eps_v)
     run = {"t": ts, "x1": traj[:, 0], "x2": traj[:, 1], "p_hat": traj[:, 2:5], "g_hat": traj[:, 5:9],
            "v": np.asarray(v).ravel(), "s": np.asarray(s).ravel(), "stopped": None}
+    run.update(valve_records(params, ts, run["v"]))
     finite = np.isfinite(traj).all(axis=1) & np.isfinite(run["v"]) & np.isfinite(run["s"])
     if not finite.all():
         k = int(np.argmin(finite))

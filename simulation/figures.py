@@ -24,7 +24,7 @@ from .sil import reference  # noqa: E402
 plt.rcParams.update({"svg.hashsalt": "pam-ftc", "figure.dpi": 110, "axes.grid": True, "grid.alpha": 0.3})
 _META = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
 NAMES = ("fig2_angle", "fig3_velocity", "fig4_angle_error", "fig5_velocity_error", "fig6_control",
-         "faults", "estimates")
+         "faults", "estimates", "valves")
 
 
 def _save(fig, out: Path, name: str) -> list[Path]:
@@ -140,7 +140,36 @@ def section5_figures(params: Params, sampled: dict, continuous: dict, out: Path,
     a1.legend(fontsize=8, ncol=3)
     a2.legend(fontsize=8, ncol=4)
     paths += _save(fig, out, "estimates")
+    paths += _valves_figure(params, sampled, head, out)
     return paths
+
+
+def _valves_figure(params: Params, sampled: dict, head: str, out: Path) -> list[Path]:
+    """The two valve voltages the plant got (2)-(3), their limits, and the command u = rho v + phi (6)."""
+    t = sampled["t"]
+    lo, hi = params.actuator.u_l_min, params.actuator.u_l_max
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True)
+    a1.plot(t, sampled["u_l1"], lw=1.0, drawstyle="steps-post", label=r"$u_{l1} = u_0 + c_u u$ (muscle 1, pulls $\theta$ +)")
+    a1.plot(t, sampled["u_l2"], lw=1.0, drawstyle="steps-post", label=r"$u_{l2} = u_0 - c_u u$ (muscle 2)")
+    for lim in (lo, hi):
+        a1.axhline(lim, ls=":", color="k")
+    a1.set(ylabel="valve voltage [V]", ylim=(lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo)),
+           title=f"Valves: voltages limited to [{lo:g}, {hi:g}] V (dotted)\n{head}")
+    a1.title.set_fontsize(9)
+    a1.legend(fontsize=8, loc="upper right")
+    u = np.asarray(sampled["u"])
+    a2.plot(t, u, lw=1.0, drawstyle="steps-post", label=r"$u = \rho v + \phi$ requested")
+    reach = (hi - lo) / (2 * params.physical.c_u)
+    for lim in (-reach, reach):
+        a2.axhline(lim, ls=":", color="k")
+    finite = u[np.isfinite(u)]
+    late = np.abs(finite[len(finite) // 10:]) if finite.size else finite
+    if late.size and 0 < 3 * late.max() < np.abs(finite).max():
+        a2.set(ylim=(-3 * max(late.max(), reach), 3 * max(late.max(), reach)))
+        a2.text(0.01, 0.03, "early transient beyond the axis", transform=a2.transAxes, fontsize=8)
+    a2.set(xlabel="time t [s]", ylabel="$u$ [V]")
+    a2.legend(fontsize=8, title=f"dotted: the valves' reach ±{reach:.3g} V", title_fontsize=8, loc="upper right")
+    return _save(fig, out, "valves")
 
 
 def _control_figure(params: Params, sampled: dict, panel, head: str, out: Path, horizon: float,

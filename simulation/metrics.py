@@ -4,9 +4,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import sympy as sp
 
+from derivation.model import eq4_contraction_ratios
 from derivation.params import Params
-from derivation.scenario import scenario_values
+from derivation.plant import contraction_range, valve_range
+from derivation.scenario import physical_subs, scenario_values
 
 from .sil import reference
 
@@ -139,6 +142,38 @@ def default_band(params: Params) -> float:
     return BAND_FRACTION * scale if scale > 0 else 0.01
 
 
+def valve_use(params: Params, run: dict) -> dict:
+    """The valves along a run: samples with a valve voltage at a limit of [u_l_min, u_l_max] (a limited
+    voltage is exactly its bound), the largest |u| requested (u = rho v + phi before the valves), V."""
+    lo, hi = valve_range(params)
+    u1, u2 = np.asarray(run["u_l1"]), np.asarray(run["u_l2"])
+    at = (u1 <= lo) | (u1 >= hi) | (u2 <= lo) | (u2 >= hi)
+    n = int(len(u1))
+    return {"range_v": [lo, hi], "limited_samples": int(np.count_nonzero(at)), "samples": n,
+            "limited_fraction": float(np.count_nonzero(at) / n) if n else 0.0,
+            "first_limited_s": float(np.asarray(run["t"])[at][0]) if at.any() else None,
+            "max_abs_u": float(np.max(np.abs(run["u"]))) if n else None}
+
+
+def contraction_use(params: Params, run: dict) -> dict:
+    """The contraction ratios eps0 +- r x1/l0 (4) along a run against the muscle's [0, eps_max]: the
+    range reached and the samples outside it (the force fit is not a muscle's force there)."""
+    lo, hi = contraction_range(params)
+    eps1, eps2 = _contraction(params)(np.asarray(run["x1"], dtype=float))
+    eps = np.concatenate([np.atleast_1d(eps1), np.atleast_1d(eps2)]) if len(run["x1"]) else np.empty(0)
+    out = (np.atleast_1d(eps1) < lo) | (np.atleast_1d(eps1) > hi) | (np.atleast_1d(eps2) < lo) | (np.atleast_1d(eps2) > hi)
+    return {"range": [lo, hi], "reached": [float(eps.min()), float(eps.max())] if eps.size else None,
+            "outside_samples": int(np.count_nonzero(out)) if len(run["x1"]) else 0,
+            "first_outside_s": float(np.asarray(run["t"])[out][0]) if len(run["x1"]) and out.any() else None}
+
+
+def _contraction(params: Params):
+    """eps1, eps2 of (4) as a NumPy function of x1 with the file's eps0, r, l0."""
+    theta = sp.Symbol("theta_", real=True)
+    eps = [e.subs(physical_subs(params)) for e in eq4_contraction_ratios(theta)]
+    return sp.lambdify(theta, eps, "numpy")
+
+
 def summarize(params: Params, run: dict, regressor: str, band: float = BAND) -> dict:
     """RMS and max |e1| over the steady window [T/2, T], max |v|, band entry time, lim sup |s| vs (23).
 
@@ -149,6 +184,7 @@ def summarize(params: Params, run: dict, regressor: str, band: float = BAND) -> 
     stopped = run.get("stopped")
     head = {"samples": int(len(t)), "t_end": float(t[-1]) if len(t) else None,
             "completed": stopped is None, "stopped": stopped, "band_rad": band, "theorem1_bound_s": b.s_bound}
+    head["valve"], head["contraction"] = valve_use(params, run), contraction_use(params, run)
     if not len(t):
         return {**head, "window_s": None, "ends_in_band": False, "t_enter_band": None, "theorem1": None,
                 "chattering": chattering(run),

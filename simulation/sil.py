@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen.emit import render_tree, tree_digest, write_tree
-from codegen.functions import plant_rhs, plant_sample_step
+from codegen.functions import plant_rhs, plant_sample_step, valve_function
 from codegen.loader import STATUS, CController
 from derivation.params import Params
 
@@ -63,6 +63,7 @@ def run_sil(params: Params, precision: str = "double", plant: str = "linear", re
     than PAM_FTC_OK, e.g. PAM_FTC_ERR_RANGE when v overflows) or the plant state stops being finite,
     the run stops there. The arrays then hold the samples before t_stop, ``x_final`` the state at
     t_stop and ``stopped`` = {"t": t_stop, "reason": ...}; ``stopped`` is None for a complete run.
+    ``u``, ``u_l1``, ``u_l2``: what the valves received and gave at each sample (valve_records).
     """
     params = variant(params, regressor, discretization)
     ctl = controller_library(params, precision, cflags, cache=cache)
@@ -95,5 +96,16 @@ def run_sil(params: Params, precision: str = "double", plant: str = "linear", re
             break
     if stopped is not None:
         out = {key: val[:k] for key, val in out.items()}
+    out.update(valve_records(params, out["t"], out["v"]))
     out["x_final"], out["stopped"] = x, stopped
     return out
+
+
+def valve_records(params: Params, t: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
+    """At each sample t_k: the command the valves receive u = rho v + phi (6) and their limited
+    voltages u_l1, u_l2 (2)-(3), from the derivation's chain (codegen.functions.valve_function)."""
+    if not len(t):
+        return {"u": np.empty(0), "u_l1": np.empty(0), "u_l2": np.empty(0)}
+    f = valve_function(params).map(len(t))
+    u, u1, u2 = (np.asarray(a, dtype=float).ravel() for a in f(np.asarray(t)[None], np.asarray(v)[None]))
+    return {"u": u, "u_l1": u1, "u_l2": u2}

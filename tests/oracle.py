@@ -19,6 +19,9 @@ Issue 11's variants, from the design of the sampled loop and the valve limits (n
   * saturate: the command sent is v clipped to |v| <= u_max = min(u0 - u_l_min, u_l_max - u0)/c_u
     (both valve voltages u0 +- c_u v of (2)-(3) in [u_l_min, u_l_max]); on a sample where the law's v
     is beyond u_max the forcing terms of (21)-(22) are off, so the estimates only leak
+
+The plant as a valve makes it (shared/DESIGN.md's loop): each valve voltage u0 +- c_u*u clipped to
+[u_l_min, u_l_max]; the viscous friction b_v acts unless [disturbance] includes_damping.
 """
 import math
 import tomllib
@@ -170,26 +173,46 @@ def step(x1, x2, yd, yd_dot, yd_ddot, p_hat, g_hat, g, regressor, discretization
     return v, s, np.array(pn), np.array(gn)
 
 
+def valves(prm, t, v):
+    """The two valve voltages the plant gets: u = rho*v + phi (6) sent as u0 +- c_u*u (2)-(3), each
+    clipped to the valve's range [u_l_min, u_l_max] of [actuator]."""
+    p, a = prm["physical"], prm["actuator"]
+    u = rho(prm, t) * v + phi(prm)
+    lo, hi = a["u_l_min"], a["u_l_max"]
+    return min(max(p["u0"] + p["c_u"] * u, lo), hi), min(max(p["u0"] - p["c_u"] * u, lo), hi)
+
+
+def friction(prm, x2):
+    """The viscous friction -(b_v/J)*x2 the plant adds to the file's disturbance, unless the file's
+    [disturbance] declares includes_damping (then its d_s is the paper's lumped d_s of (5))."""
+    if prm["disturbance"].get("includes_damping", False):
+        return 0.0
+    return -prm["physical"]["b_v"] / prm["physical"]["J"] * x2
+
+
 def x2_dot_linear(prm, t, x1, x2, v):
-    """Plant (7): x2' = omega1*x1 + rho*omega2*v + phi*omega2 + d_s, i.e. u = rho*v + phi (6)."""
+    """Plant (7): x2' = omega1*x1 + omega2*u_a + d_s, where u_a = (u_l1 - u_l2)/(2 c_u) is the
+    differential command the clipped valves apply (= rho*v + phi while neither clips)."""
     om1, om2 = plant_coefficients(prm)
-    return om1 * x1 + om2 * (rho(prm, t) * v + phi(prm)) + d_s(prm, x1, x2)
+    ul1, ul2 = valves(prm, t, v)
+    u_a = (ul1 - ul2) / (2.0 * prm["physical"]["c_u"])
+    return om1 * x1 + om2 * u_a + d_s(prm, x1, x2) + friction(prm, x2)
 
 
 def x2_dot_nonlinear(prm, t, x1, x2, v):
-    """Nonlinear model (1)-(4), corrected (1): J*theta'' + b_v*theta' + d = (F1 - F2)*r, with
-    the external disturbance d = -J*d_s - b_v*theta' so that both plants share d_s."""
+    """Nonlinear model (1)-(4), corrected (1): J*theta'' + b_v*theta' + d = (F1 - F2)*r with each
+    muscle's pressure from its clipped valve; d = -J*d_s (the file's disturbance as an acceleration),
+    and under includes_damping d = -J*d_s - b_v*theta' (the friction is inside the lumped d_s)."""
     p = prm["physical"]
-    c0, c1, c2, c3, c4, cu = p["c0"], p["c1"], p["c2"], p["c3"], p["c4"], p["c_u"]
-    J, bv, r, u0, l0, e0 = p["J"], p["b_v"], p["r"], p["u0"], p["l0"], p["eps0"]
-    u = rho(prm, t) * v + phi(prm)                                   # (6)
-    P1 = c0 * (u0 + cu * u)                                          # (2)
-    P2 = c0 * (u0 - cu * u)                                          # (3)
+    c0, c1, c2, c3, c4 = p["c0"], p["c1"], p["c2"], p["c3"], p["c4"]
+    J, bv, r, l0, e0 = p["J"], p["b_v"], p["r"], p["l0"], p["eps0"]
+    ul1, ul2 = valves(prm, t, v)
+    P1, P2 = c0 * ul1, c0 * ul2                                      # (2), (3)
     eps1 = e0 + r * x1 / l0
     eps2 = e0 - r * x1 / l0
     F1 = P1 * (c1 * eps1 ** 2 + c2 * eps1 + c3) + c4                 # (4)
     F2 = P2 * (c1 * eps2 ** 2 + c2 * eps2 + c3) + c4
-    d = -J * d_s(prm, x1, x2) - bv * x2
+    d = -J * d_s(prm, x1, x2) - (bv * x2 if prm["disturbance"].get("includes_damping", False) else 0.0)
     return ((F1 - F2) * r - bv * x2 - d) / J                         # (1), corrected
 
 

@@ -122,10 +122,36 @@ def test_casadi_closed_loop_rhs_vs_oracle(plant, regressor):
         assert np.all(rel(got, ref, 1e-6) <= 1e-12), (t, X, got, ref)
 
 
+IDEAL = 1e6   # V: valve limits far beyond every voltage of the run, so no valve ever clips (the paper's loop)
+
+
+def ideal_valves(params, prm):
+    """The params (both forms) with the valve range widened to +-IDEAL: the loop of the paper's own
+    model, where u0 +- c_u u is never limited."""
+    params = dataclasses.replace(params, actuator=dataclasses.replace(params.actuator, u_l_min=-IDEAL, u_l_max=IDEAL))
+    prm = copy.deepcopy(prm)
+    prm["actuator"].update(u_l_min=-IDEAL, u_l_max=IDEAL)
+    return params, prm
+
+
 @pytest.fixture(scope="module")
 def paper_runs():
+    """The paper's loop without valve limits (it chatters at the file's rate and is chaotic there)."""
+    params, prm = ideal_valves(load_params(PAPER), PRM)
+    return params, run_sil(params, "double"), oracle.simulate_sampled(prm), prm
+
+
+def test_sil_double_matches_oracle_with_valves():
+    """Section 5 with the file's valves: both clip u0 +- c_u u to [u_l_min, u_l_max] (the start asks for
+    negative voltages), which ends the chattering; then the whole run agrees to 1e-9 of each signal's
+    scale, and the valves were at a limit on a part of it (else this tests nothing about them)."""
     params = load_params(PAPER)
-    return params, run_sil(params, "double"), oracle.simulate_sampled(PRM)
+    sil, ref = run_sil(params, "double"), oracle.simulate_sampled(PRM)
+    assert len(sil["t"]) == len(ref["t"]) == round(params.simulation.horizon / params.simulation.ts)
+    for k, d in max_diff(sil, ref).items():
+        assert d <= 1e-9 * max(1.0, float(np.max(np.abs(ref[k])))), (k, d)
+    lo, hi = params.actuator.u_l_min, params.actuator.u_l_max
+    assert np.any((sil["u_l1"] == lo) | (sil["u_l2"] == lo)) and np.all((sil["u_l1"] >= lo) & (sil["u_l1"] <= hi))
 
 
 KEYS = ("x1", "x2", "v", "s", "p_hat", "g_hat")
@@ -147,20 +173,20 @@ def test_sil_double_matches_oracle_without_chattering():
 
 
 def test_sil_double_matches_oracle_paper_scenario(paper_runs):
-    """Section 5 as printed (x1(0) = 3 rad). The 1 kHz loop chatters for t in about [0.05, 0.25] s and is
-    chaotic there: the oracle run against itself with x1(0) moved by one ulp, or with every result
+    """Section 5's loop as the paper models it (no valve limit). The loop at the file's rate chatters in its
+    transient and is chaotic there: the oracle run against itself with x1(0) moved by one ulp, or with every result
     rounded one ulp off at random (an equally correct implementation), differs by ~1e-4 rad. So: 1e-9
     before the chattering and after the loop has contracted again (t >= 8 s), the final state to
     1e-12, and in between no more than twice the largest of those own sensitivities (the generated C
     and the oracle differ by rounding at every sample, not by one ulp once)."""
-    _, sil, ref = paper_runs
+    _, sil, ref, prm0 = paper_runs
     t = ref["t"]
     assert all(d <= 1e-9 for d in max_diff(sil, ref, t < 0.05).values())
     assert all(d <= 1e-9 for d in max_diff(sil, ref, t >= 8.0).values()), max_diff(sil, ref, t >= 8.0)
     assert np.max(np.abs(sil["x_final"] - ref["x_final"])) <= 1e-12
-    prm = copy.deepcopy(PRM)
-    prm["initial"]["x1"] = float(np.nextafter(3.0, 4.0))
-    runs = [oracle.simulate_sampled(prm, horizon=1.0)] + [oracle.simulate_sampled(PRM, horizon=1.0, rounding_seed=k)
+    prm = copy.deepcopy(prm0)
+    prm["initial"]["x1"] = float(np.nextafter(prm0["initial"]["x1"], np.inf))
+    runs = [oracle.simulate_sampled(prm, horizon=1.0)] + [oracle.simulate_sampled(prm0, horizon=1.0, rounding_seed=k)
                                                           for k in (1, 2)]
     n = len(runs[0]["t"])
     head = {k: np.asarray(ref[k])[:n] for k in KEYS}
@@ -189,7 +215,7 @@ def test_sil_single_within_tolerance(paper_runs):
     """Float C in the loop vs double C: the states within 1e-3 over the run, everything within 1e-4
     once a 1e-3 difference from the chaotic chattering transient (t < 0.25 s at 1 kHz) has had the
     time to contract tenfold at the sliding-surface rate lambda_s (metrics.single_settled_s)."""
-    params, sil, _ = paper_runs
+    params, sil, _, _ = paper_runs
     single = run_sil(params, "single")
     assert np.max(np.abs(single["x1"] - sil["x1"])) <= 1e-3
     settled = single_settled_s(params, sil, 10.0)

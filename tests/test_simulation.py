@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from conftest import mutate_params, run_module
-from simulation.metrics import CONTRACTION, REL_RUN, rate_label, theorem1_along
+from simulation.metrics import CONTRACTION, REL_RUN, rate_label, theorem1_along, valve_use
 
-FIGURES = ["fig2_angle", "fig3_velocity", "fig4_angle_error", "fig5_velocity_error", "fig6_control",
+FIGURES = ["fig2_angle", "fig3_velocity", "fig4_angle_error", "fig5_velocity_error", "fig6_control", "valves",
            "faults", "estimates", "robust_variants"]
 
 
@@ -40,26 +40,43 @@ def test_four_rows_both_controllers(summary, paper_params):
     assert s["non_finite"] == []
 
 
-def test_tracking_band_and_theorem_bound(summary):
-    """After the transient |e1| stays within 0.1 rad, and lim sup |s| is inside Theorem 1's bound (23)."""
+def test_tracking_band_and_theorem_bound(summary, paper_params):
+    """After the transient |e1| stays within 0.1 rad, and lim sup |s| is inside Theorem 1's bound (23).
+    The valves clip in the transient (the start asks for negative voltages), where v winds up; over the
+    steady window |v| stays below (reach + max|phi|)/rho_min, the largest v a command inside the valves'
+    reach (u_l_max - u_l_min)/(2 c_u) needs under the file's faults."""
     _, s = summary
+    a, f = paper_params.actuator, paper_params.fault
+    reach = (a.u_l_max - a.u_l_min) / (2 * paper_params.physical.c_u)
+    v_steady = (reach + max(abs(f.phi_min), abs(f.phi_max))) / f.rho_min
     for r in s["runs"]:
         for ctl in ("continuous", "sampled"):
             m = r[ctl]
             assert m["max_e1"] <= 0.1 and m["rms_e1"] <= 0.05, (r["plant"], r["regressor"], ctl)
             assert m["t_enter_band"] <= 5.0
             assert m["limsup_s"] <= m["theorem1_bound_s"]
-            assert m["max_v"] < 100.0
+            assert m["max_v_window"] < v_steady
+            assert m["valve"]["limited_samples"] > 0 and m["valve"]["first_limited_s"] == 0.0
+            assert m["valve"]["max_abs_u"] > reach
 
 
-def test_theorem1_holds_for_corrected_regressor(summary):
-    """With the reference regressor p is constant and V2(t) <= e^{-mu1 t}[V2(0) - mu2/mu1] + mu2/mu1 is proved."""
-    _, s = summary
-    lin = next(r for r in s["runs"] if r["plant"] == "linear" and r["regressor"] == "reference")
-    th = lin["continuous"]["theorem1"]["corrected"]
+def test_theorem1_holds_for_corrected_regressor(summary, paper_params):
+    """With the reference regressor p is constant and V2(t) <= e^{-mu1 t}[V2(0) - mu2/mu1] + mu2/mu1 is proved
+    for the proof's plant, which gets u = rho v + phi unlimited: it holds along the loop whose valves never
+    clip. The file's valves clip in the transient; the summary reports the check there, marked as
+    outside the theorem's model."""
+    import dataclasses
+    from simulation.continuous import run_continuous
+    wide = dataclasses.replace(paper_params, actuator=dataclasses.replace(paper_params.actuator, u_l_min=-1e6,
+                                                                          u_l_max=1e6))
+    run = run_continuous(wide, "linear", "reference")
+    assert valve_use(wide, run)["limited_samples"] == 0
+    th = theorem1_along(wide, run, "reference")["corrected"]
     assert th["holds"] and th["max_excess"] <= 0 and th["V2_final"] <= th["bound_final"]
+    out, s = summary
     paper = next(r for r in s["runs"] if r["plant"] == "linear" and r["regressor"] == "paper")
     assert {"corrected", "as_printed"} <= set(paper["continuous"]["theorem1"])   # reported, not asserted
+    assert "valves at a limit: the proof's plant gets u = rho v + phi unlimited" in (out / "summary.md").read_text()
 
 
 def test_theorem_check_can_fail(paper_params):
@@ -105,13 +122,36 @@ def test_labels_follow_the_run(summary, paper_params):
         assert paper_params.scenario.name in svg and rate in svg, name
     lin = next(r for r in s["runs"] if (r["plant"], r["regressor"]) == ("linear", paper_params.controller.regressor))
     ch = lin["sampled"]["chattering"]
-    assert ch["alternations"] > 0
     fig6 = (out / "figures" / "fig6_control.svg").read_text()
-    window = f"[{ch['from_s']:.3g}, {ch['until_s']:.3g}] s"
-    assert f"{ch['alternations']} alternating samples in {window}: the {rate} loop" in fig6
     md = (out / "summary.md").read_text()
-    assert f"generated C at {rate}" in md and "Chattering of the sampled loop" in md
-    assert f"{ch['alternations']} samples in [{ch['from_s']:.3f}, {ch['until_s']:.3f}] s" in md
+    assert f"generated C at {rate}" in md
+    if ch["alternations"]:
+        window = f"[{ch['from_s']:.3g}, {ch['until_s']:.3g}] s"
+        assert f"{ch['alternations']} alternating samples in {window}: the {rate} loop" in fig6
+        assert f"{ch['alternations']} samples in [{ch['from_s']:.3f}, {ch['until_s']:.3f}] s" in md
+    else:
+        assert "no chattering found" in fig6 and "No chattering" in md
+    valves = (out / "figures" / "valves.svg").read_text()
+    lo, hi = paper_params.actuator.u_l_min, paper_params.actuator.u_l_max
+    assert f"limited to [{lo:g}, {hi:g}] V" in valves and f"[{lo:g}, {hi:g}] V" in md
+
+
+def test_chattering_label_of_a_loop_that_chatters(tmp_path, paper_params):
+    """The paper's loop without valve limits chatters at the file's rate: Figure 6 zooms on that window."""
+    import dataclasses
+    from simulation.continuous import run_continuous
+    from simulation.figures import section5_figures
+    from simulation.metrics import chattering
+    from simulation.sil import run_sil
+    wide = dataclasses.replace(paper_params, actuator=dataclasses.replace(paper_params.actuator, u_l_min=-1e6,
+                                                                          u_l_max=1e6))
+    horizon = paper_params.simulation.horizon / 40    # the transient, where that loop chatters
+    samp, cont = run_sil(wide, horizon=horizon), run_continuous(wide, horizon=horizon)
+    ch = chattering(samp)
+    assert ch["alternations"] > 0
+    section5_figures(wide, samp, cont, tmp_path, "linear plant, paper regressor", horizon=horizon)
+    fig6 = (tmp_path / "fig6_control.svg").read_text()
+    assert f"{ch['alternations']} alternating samples in [{ch['from_s']:.3g}, {ch['until_s']:.3g}] s" in fig6
 
 
 def test_bad_params_exit_2(tmp_path):
@@ -122,8 +162,8 @@ def test_bad_params_exit_2(tmp_path):
 
 
 def test_sampled_variant_chatters_nowhere(summary):
-    """Issue 11: across ts/4 .. 10 ts the sampled robust term never chatters, tracks as well as the paper's
-    (RMS e1 over [T/2, T] within 1 %), and the paper's term chatters where the condition predicts."""
+    """Across ts/4 .. 10 ts the sampled robust term never chatters, tracks as well as the paper's
+    (RMS e1 over [T/2, T] within 1 %), and where the paper's term chatters, the condition predicts it."""
     _, s = summary
     rows = {(r["rate_factor"], r["robust"]): r for r in s["rate_sweep"]}
     assert sorted({f for f, _ in rows}) == [0.25, 0.5, 1.0, 10.0]
@@ -132,5 +172,25 @@ def test_sampled_variant_chatters_nowhere(summary):
         assert sampled["chattering"]["alternations"] == 0 and sampled["stopped"] is None
         assert abs(sampled["rms_e1"] - paper["rms_e1"]) <= 0.01 * paper["rms_e1"]
         ch, pred = paper["chattering"], paper["predicted"]
-        assert ch["alternations"] > 0 and pred["samples"] >= ch["alternations"]
-        assert pred["from_s"] <= ch["from_s"] and ch["until_s"] <= pred["until_s"] + 2 * paper["ts"]
+        if ch["alternations"]:
+            assert pred["samples"] >= ch["alternations"]
+            assert pred["from_s"] <= ch["from_s"] and ch["until_s"] <= pred["until_s"] + 2 * paper["ts"]
+
+
+def test_sampled_term_ends_the_chattering_of_the_unlimited_loop(paper_params):
+    """The paper's loop without valve limits (whose valves never clip): across ts/4 .. 10 ts the paper's
+    term chatters in the transient where the condition predicts, the sampled term nowhere."""
+    import dataclasses
+    from simulation.sweep import rate_sweep
+    wide = dataclasses.replace(paper_params, actuator=dataclasses.replace(paper_params.actuator, u_l_min=-1e6,
+                                                                          u_l_max=1e6))
+    rows, _ = rate_sweep(wide, paper_params.simulation.horizon / 40, log=lambda *a: None)
+    chattered = 0
+    for r in rows:
+        ch, pred = r["chattering"], r["predicted"]
+        if r["robust"] == "sampled":
+            assert ch["alternations"] == 0 and r["stopped"] is None
+        elif ch["alternations"]:
+            chattered += 1
+            assert pred["samples"] >= ch["alternations"] and pred["from_s"] <= ch["from_s"]
+    assert chattered >= 3
