@@ -23,7 +23,8 @@ from derivation.params import Params
 from . import portable_math as pm
 from .certify import CertificationError, check_constants, describe, step_certificate
 from .cprint import PRECISIONS, Precision, print_instruction, print_statements  # noqa: F401 (re-exported)
-from .layout import CONSTANTS, GAINS, INPUT, MACROS, OUTPUT, STATE, STEP_INPUTS, STEP_OUTPUTS, Member
+from .layout import (CONSTANTS, GAINS, INPUT, MACROS, OUTPUT, STATE, STEP_INPUTS, STEP_OUTPUTS, VALVE,
+                     VALVE_MACROS, Member)
 from .step_c import step_c
 
 GENERATOR_VERSION = "0.1.0"
@@ -118,6 +119,8 @@ def context(params: Params, precision: str) -> dict:
         "constants": [{"m": m, "macro": MACROS[m.name], "value": prec.literal(constants[m.name]),
                        "exact": constants[m.name]} for m in CONSTANTS if m.name in constants],
         "constant_value": {name: prec.literal(x) for name, x in constants.items()},
+        "valve": [{"m": m, "macro": VALVE_MACROS[m.name], "value": macro_literal(prec, x)}
+                  for m, x in zip(VALVE, valve_values(params))],
         **_constant_derivation(params, constants),
         "gains": [{"m": m, "default": prec.literal(gain_values[m.name])} for m in GAINS],
         "state": [{"m": m, "init": [prec.literal(x) for x in getattr(params.initial, m.name)]} for m in STATE],
@@ -152,6 +155,19 @@ def _constant_derivation(params: Params, constants: dict[str, float]) -> dict[st
         out.update(u0=repr(float(ph.u0)), u_l_min=repr(float(a.u_l_min)), u_l_max=repr(float(a.u_l_max)),
                    c_u=repr(float(ph.c_u)))
     return out
+
+
+def valve_values(params: Params) -> list[float]:
+    """The valves' constants of eqs (2)-(3) in layout.VALVE order: u0, c_u, u_l_min, u_l_max."""
+    ph, a = params.physical, params.actuator
+    values = {"u0": ph.u0, "c_u": ph.c_u, "u_l_min": a.u_l_min, "u_l_max": a.u_l_max}
+    return [float(values[m.name]) for m in VALVE]
+
+
+def macro_literal(prec: Precision, x: float) -> str:
+    """A literal for a macro's body: prec.literal, parenthesised when negative (a macro expands in place)."""
+    text = prec.literal(x)
+    return f"({text})" if text.startswith("-") else text
 
 
 def variant_constants(params: Params) -> dict[str, float]:

@@ -45,7 +45,8 @@ INPUT = [
 ]
 
 OUTPUT = [
-    Member("v", 1, "V", "18", "control signal v = -gamma0*s + v_a + v_r (the faulty actuator applies rho*v + phi)"),
+    Member("v", 1, "V", "18", "v = -gamma0*s + v_a + v_r: the differential command u of eqs (2)-(3), V "
+                              "(under a fault the valves receive rho*v + phi; pam_ftc_valve_voltages gives u_l1, u_l2)"),
     Member("s", 1, "rad/s", "9", "filtered tracking error s = lambda_s*(x1 - yd) + (x2 - yd_dot)"),
 ]
 
@@ -70,3 +71,19 @@ def step_constants(robust: str = "paper", saturate: bool = False) -> list[Member
     """The CONSTANTS a variant's step reads: b and eps_w for robust 'sampled', u_max with saturation."""
     names = (["input_gain_max", "eps_w"] if robust == "sampled" else []) + (["u_max"] if saturate else [])
     return [m for m in CONSTANTS if m.name in names]
+
+
+# The valves of eqs (2)-(3), compile-time constants of every build (printed as header macros, not step
+# inputs): pam_ftc_valve_voltages maps out->v, the differential command u, to u_l1 = u0 + c_u*u (muscle 1,
+# eps1 = eps0 + r*theta/l0, the one that pulls theta positive) and u_l2 = u0 - c_u*u, each limited to
+# the valve's physical range [u_l_min, u_l_max].
+VALVE = [
+    Member("u0", 1, "V", "2-3", "bias voltage of both valves ([physical] u0)"),
+    Member("c_u", 1, "V/V", "2-3", "voltage coefficient: u_l1 = u0 + c_u*u, u_l2 = u0 - c_u*u ([physical] c_u)"),
+    Member("u_l_min", 1, "V", "2-3", "lowest voltage a valve takes ([actuator] u_l_min)"),
+    Member("u_l_max", 1, "V", "2-3", "highest voltage a valve takes ([actuator] u_l_max)"),
+]
+VALVE_MACROS = {"u0": "PAM_FTC_U0", "c_u": "PAM_FTC_C_U", "u_l_min": "PAM_FTC_U_L_MIN", "u_l_max": "PAM_FTC_U_L_MAX"}
+
+# Every function of the API, as the unprefixed build names it (--prefix renames them all).
+FUNCTIONS = ("pam_ftc_gains_default", "pam_ftc_set_gains", "pam_ftc_init", "pam_ftc_step", "pam_ftc_valve_voltages")

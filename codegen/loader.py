@@ -90,6 +90,7 @@ class CController:
         self.lib.pam_ftc_init.argtypes = [P(self.State), P(self.Gains)]
         self.lib.pam_ftc_set_gains.argtypes = [P(self.State), P(self.Gains)]
         self.lib.pam_ftc_step.argtypes = [P(self.State), P(self.Input), P(self.Output)]
+        self.lib.pam_ftc_valve_voltages.argtypes = [P(self.Output), P(self.real), P(self.real)]
 
     def gains_default(self):
         g = self.Gains()
@@ -117,6 +118,14 @@ class CController:
         out = self.Output()
         rc = self.lib.pam_ftc_step(ctypes.byref(state), ctypes.byref(inp), ctypes.byref(out))
         return rc, out
+
+    def valve_voltages(self, out_v: float) -> tuple[int, float, float]:
+        """pam_ftc_valve_voltages for a command v: (status, u_l1, u_l2) of eqs (2)-(3), each limited to the
+        valve's range; on an error the function writes nothing and both are NaN."""
+        out = self.Output(v=out_v)
+        u_l1, u_l2 = self.real(float("nan")), self.real(float("nan"))
+        rc = self.lib.pam_ftc_valve_voltages(ctypes.byref(out), ctypes.byref(u_l1), ctypes.byref(u_l2))
+        return rc, u_l1.value, u_l2.value
 
     def state_for(self, gains, p_hat, g_hat):
         """A state holding ``gains`` (if valid; else one no step accepts: PAM_FTC_ERR_GAINS) and these estimates."""

@@ -44,7 +44,11 @@
  *   - the step does not trust k[]: with ready valid and k[] overwritten by the record's first
  *     PAM_FTC_N_K reals (the gains block, taken as raw values), every property of the two
  *     previous groups still holds (in particular no OK with a non-finite output or estimate);
- *   - pam_ftc_gains_default fills finite gains > 0 that pam_ftc_init accepts, and ignores NULL.
+ *   - pam_ftc_gains_default fills finite gains > 0 that pam_ftc_init accepts, and ignores NULL;
+ *   - pam_ftc_valve_voltages of every step's output (all but ERR_ARG): OK, both voltages in
+ *     [PAM_FTC_U_L_MIN, PAM_FTC_U_L_MAX], u_l1 >= u_l2 iff v >= 0 (muscle 1 pulls theta positive), both
+ *     PAM_FTC_U0 after an error (v = 0); of each of the record's reals taken as v: ERR_INPUT with nothing
+ *     written iff it is not finite, else OK within the range; a NULL pointer: ERR_ARG, nothing written.
  *
  * Every call into the generated API is in the section "The API under test" below.
  */
@@ -105,6 +109,11 @@ static int api_step(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *
 static void api_gains_default(pam_ftc_gains *g)
 {
     pam_ftc_gains_default(g);
+}
+
+static int api_valve_voltages(const pam_ftc_output *out, pam_ftc_real *u_l1, pam_ftc_real *u_l2)
+{
+    return pam_ftc_valve_voltages(out, u_l1, u_l2);
 }
 
 /* ------------------------------------------------------------------------------------------ */
@@ -208,6 +217,50 @@ static void poison(void *p, size_t n)
 /* Checked calls                                                                               */
 /* ------------------------------------------------------------------------------------------ */
 
+/* pam_ftc_valve_voltages of *out against the header: returns rc. */
+static int checked_valve_voltages(const pam_ftc_output *out)
+{
+    pam_ftc_output out_copy;
+    pam_ftc_real u[2], before[2];
+    int rc;
+    poison(u, sizeof u);
+    memcpy(before, u, sizeof u);
+    memcpy(&out_copy, out, sizeof out_copy);
+    rc = api_valve_voltages(out, &u[0], &u[1]);
+    REQUIRE(memcmp(&out_copy, out, sizeof out_copy) == 0); /* the const output is not written */
+    if (isfinite(out->v)) {
+        REQUIRE(rc == PAM_FTC_OK);
+        REQUIRE(u[0] >= PAM_FTC_U_L_MIN && u[0] <= PAM_FTC_U_L_MAX);
+        REQUIRE(u[1] >= PAM_FTC_U_L_MIN && u[1] <= PAM_FTC_U_L_MAX);
+        REQUIRE((out->v >= (pam_ftc_real)0) ? (u[0] >= u[1]) : (u[0] <= u[1]));
+        if (out->v == (pam_ftc_real)0) {
+            REQUIRE(u[0] == PAM_FTC_U0 && u[1] == PAM_FTC_U0);
+        }
+    } else {
+        REQUIRE(rc == PAM_FTC_ERR_INPUT);
+        REQUIRE(memcmp(before, u, sizeof u) == 0);
+    }
+    REQUIRE(api_valve_voltages(NULL, &u[0], &u[1]) == PAM_FTC_ERR_ARG);
+    REQUIRE(api_valve_voltages(out, NULL, &u[1]) == PAM_FTC_ERR_ARG);
+    REQUIRE(api_valve_voltages(out, &u[0], NULL) == PAM_FTC_ERR_ARG);
+    if (rc != PAM_FTC_OK) {
+        REQUIRE(memcmp(before, u, sizeof u) == 0);
+    }
+    return rc;
+}
+
+/* Each of the record's reals as a command v. */
+static void check_valve_voltages(const record *r)
+{
+    pam_ftc_output out;
+    size_t i;
+    for (i = 0; i < N_RECORD; ++i) {
+        memset(&out, 0, sizeof out);
+        out.v = r->raw[i];
+        (void)checked_valve_voltages(&out);
+    }
+}
+
 /* One checked pam_ftc_step on a state whose `ready` is PAM_FTC_READY; *st is advanced as the
  * call does. Returns rc. */
 static int checked_step(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *out)
@@ -241,6 +294,7 @@ static int checked_step(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_outp
         REQUIRE(memcmp(&before, st, sizeof before) == 0);
         REQUIRE(out_zero(out));
     }
+    REQUIRE(checked_valve_voltages(out) == PAM_FTC_OK); /* every step's v is finite */
 
     /* pure function of the arguments: the same call again, on a copy, is bit-identical */
     memcpy(&st2, &before, sizeof st2);
@@ -452,5 +506,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     check_states_without_gains(&r);
     check_untrusted_k(&r);
     check_init_and_gain_change(&r, &after_zero);
+    check_valve_voltages(&r);
     return 0;
 }

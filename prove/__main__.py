@@ -23,7 +23,7 @@ from . import builds as B
 from . import frama as F
 from .plan import WHY_NOT, Prop, for_build, frames_for
 
-RUNS_EVA = {"eva_rte": "eva_rte.c", "eva_tanh": "eva_tanh.c", "eva_order": "eva_order.c"}
+RUNS_EVA = {"eva_rte": "eva_rte.c", "eva_tanh": "eva_tanh.c", "eva_order": "eva_order.c", "eva_valves": "eva_valves.c"}
 
 
 class Usage(Exception):

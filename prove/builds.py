@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parent.parent
 # the static helpers contract.c names, per precision
 HELPERS_ALL = ("pam_ftc_all_finite", "pam_ftc_gains_valid", "pam_ftc_diagnose", "pam_ftc_tail", "pam_ftc_slow")
 HELPERS_SINGLE = ("pam_ftc_tanhf", "pam_ftc_fabsf", "pam_ftc_sqrtf")
-API = ("pam_ftc_step", "pam_ftc_set_gains", "pam_ftc_init", "pam_ftc_gains_default")
+API = ("pam_ftc_step", "pam_ftc_set_gains", "pam_ftc_init", "pam_ftc_gains_default", "pam_ftc_valve_voltages")
 
 
 @dataclass(frozen=True)

@@ -2,9 +2,10 @@
 
 A property is proven when every goal or assertion it names got the verdict Valid from its tool and
 the supporting obligations it rests on are proven too. Runs (frama.py):
-  eva_rte    Eva over set_gains, init, step, gains_default on all inputs: 0 alarms
+  eva_rte    Eva over set_gains, init, step, gains_default, valve_voltages on all inputs: 0 alarms
   eva_tanh   Eva over the single build's own tanh on every float: 0 alarms
   eva_order  Eva over classes of inputs that cover every state and input: the error order
+  eva_valves Eva over classes of out->v that cover every float: valve_voltages' contract
   wp_fast    WP, Qed's let-free mode (fast), goals that need no rewriting by Qed
   wp_let     WP with Qed's let rewriting: the goals CVC4 needs it for
 """
@@ -36,8 +37,8 @@ FRAMES_SINGLE = ("pam_ftc_tanhf", "pam_ftc_fabsf", "pam_ftc_sqrtf")
 HELPERS = ("helper_frames", "helper_gains_valid", "helper_diagnose")
 
 PROPS = (
-    Prop("rte_api", "RTE", "set_gains, init, step, gains_default: no run-time error for any argument "
-         "contents or NULL pointer (Eva: 0 alarms)", "eva_rte", ("alarms",)),
+    Prop("rte_api", "RTE", "set_gains, init, step, gains_default, valve_voltages: no run-time error for any "
+         "argument contents or NULL pointer (Eva: 0 alarms)", "eva_rte", ("alarms",)),
     Prop("rte_tanh", "RTE", "the single build's tanh: no run-time error for any float (Eva: 0 alarms)",
          "eva_tanh", ("alarms",), single_only=True),
     Prop("helper_frames", "support", "the helpers WP takes at their contract write nothing outside their "
@@ -66,6 +67,9 @@ PROPS = (
                      "typed_prove_set_gains_complete_", "typed_prove_set_gains_disjoint_"), HELPERS),
     Prop("e_valid", "(e)", "set_gains: valid gains ==> OK, ready == PAM_FTC_READY, estimates unchanged",
          "wp_fast", ("typed_prove_set_gains_valid_gains_ensures_e_valid",), HELPERS),
+    Prop("f_valves", "(f)", "valve_voltages: v finite ==> OK, u_l1 and u_l2 in [U_L_MIN, U_L_MAX]; v = 0 ==> both "
+         "U0; v not finite ==> ERR_INPUT, a NULL pointer ==> ERR_ARG, nothing written", "eva_valves",
+         ("f_valves_ok", "f_valves_zero", "f_valves_input", "f_valves_null")),
 )
 
 # What a property that tools here cannot prove would need (printed with its verdict).

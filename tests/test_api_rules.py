@@ -97,13 +97,15 @@ static int pointer_rules(void)
 }
 
 /* With traps on, the params file's closed loop (its inputs, recorded by the SIL run, in a file of
- * doubles x1 x2 yd yd_dot yd_ddot per sample) raises none; the caller checks the exit status. */
+ * doubles x1 x2 yd yd_dot yd_ddot per sample), valve voltages included, raises none; the caller
+ * checks the exit status. */
 static int trapped_loop(const char *path)
 {
     pam_ftc_gains g;
     pam_ftc_state st;
     pam_ftc_input in;
     pam_ftc_output out;
+    pam_ftc_real u_l1, u_l2;
     double r[5];
     long n = 0;
     FILE *f = fopen(path, "rb");
@@ -118,6 +120,7 @@ static int trapped_loop(const char *path)
         in.yd_dot = (pam_ftc_real)r[3];
         in.yd_ddot = (pam_ftc_real)r[4];
         if (pam_ftc_step(&st, &in, &out) != PAM_FTC_OK) return 5;
+        if (pam_ftc_valve_voltages(&out, &u_l1, &u_l2) != PAM_FTC_OK) return 10;
         ++n;
     }
     fclose(f);

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from codegen.layout import FUNCTIONS
+
 ROOT = Path(__file__).resolve().parent.parent
 GENERATED = ROOT / "generated"
 TEST_API = ROOT / "tests" / "c" / "test_api.c"
@@ -154,7 +156,7 @@ def test_no_heap_no_stdio_no_mutable_state(build, opt, tmp_path):
     obj = compile_object(build, tmp_path, opt)
     syms = nm_symbols(obj)
     names = {name.split("@")[0] for _, name in syms}
-    assert {"pam_ftc_gains_default", "pam_ftc_init", "pam_ftc_set_gains", "pam_ftc_step"} <= names
+    assert set(FUNCTIONS) <= names
     bad_calls = sorted(undefined(obj) & FORBIDDEN_CALLS)
     assert not bad_calls, f"{build} {opt}: references {bad_calls}"
     data = sorted((typ, name) for typ, name in syms if typ in DATA_TYPES)
@@ -198,4 +200,4 @@ def test_cmake_static_library(build, tmp_path):
     lib = bdir / "libpam_ftc.a"
     assert lib.is_file(), f"no libpam_ftc.a in {sorted(p.name for p in bdir.iterdir())}"
     names = {name for _, name in nm_symbols(lib)}
-    assert {"pam_ftc_gains_default", "pam_ftc_init", "pam_ftc_set_gains", "pam_ftc_step"} <= names
+    assert set(FUNCTIONS) <= names

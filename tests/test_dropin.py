@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from codegen.layout import FUNCTIONS
 from test_codegen_c import BUILDS, CXX_STRICT, GENERATED, STRICT, nm_symbols, run, undefined
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -151,15 +152,38 @@ def test_readme_example_compiles_strict(build, tmp_path):
     run(["gcc", *STRICT, "-O2", "-I", GENERATED / build, "-c", ex, "-o", tmp_path / "ex.o"])
     run(["clang", *STRICT, "-O2", "-I", GENERATED / build, "-c", ex, "-o", tmp_path / "ex_clang.o"])
     run(["g++", *CXX_STRICT, "-I", GENERATED / build, "-c", ex, "-o", tmp_path / "ex_cxx.o"])
-    # and it links and runs against the build
+    # and it links and runs against the build, with the user's dac_write recording the two voltages
     main = tmp_path / "main.c"
-    main.write_text('#include "pam_ftc.h"\nvoid controller_setup(void);\npam_ftc_real controller_tick('
-                    'pam_ftc_real, pam_ftc_real, pam_ftc_real, pam_ftc_real, pam_ftc_real);\n'
-                    'int main(void)\n{\n    controller_setup();\n'
-                    '    return controller_tick(1, 0, 0, 0, 0) < 0 ? 0 : 1;\n}\n')
+    main.write_text(README_EXAMPLE_MAIN)
     exe = tmp_path / "ex"
     run(["gcc", *STRICT, "-I", GENERATED / build, main, ex, GENERATED / build / "pam_ftc.c", "-o", exe, "-lm"])
-    assert subprocess.run([str(exe)]).returncode == 0     # x1 = 1 above yd = 0: s > 0, so v < 0
+    assert subprocess.run([str(exe)]).returncode == 0
+
+
+# The README example's caller: its external dac_write records each channel's voltage. x1 = 1 above
+# yd = 0 gives s > 0, so v < 0: muscle 1's valve (channel 0) below u0, muscle 2's above, both in range.
+README_EXAMPLE_MAIN = r"""#include "pam_ftc.h"
+void dac_write(int channel, pam_ftc_real volts);
+void controller_setup(void);
+void controller_tick(pam_ftc_real theta, pam_ftc_real theta_dot, pam_ftc_real yd, pam_ftc_real yd_dot,
+                     pam_ftc_real yd_ddot);
+static pam_ftc_real dac[2];
+static int writes;
+void dac_write(int channel, pam_ftc_real volts)
+{
+    if ((channel == 0) || (channel == 1)) {
+        dac[channel] = volts;
+    }
+    ++writes;
+}
+int main(void)
+{
+    controller_setup();
+    controller_tick(1, 0, 0, 0, 0);
+    return ((writes == 2) && (dac[0] < PAM_FTC_U0) && (dac[1] > PAM_FTC_U0) && (dac[0] >= PAM_FTC_U_L_MIN)
+            && (dac[1] <= PAM_FTC_U_L_MAX)) ? 0 : 1;
+}
+"""
 
 
 def _prefixed(tmp_path: Path, prefix: str, params: str) -> Path:
@@ -192,6 +216,8 @@ def test_two_prefixes_both_precisions_in_one_program(tmp_path):
     exe = tmp_path / "both"
     run(["gcc", *STRICT, "-Wno-double-promotion", *[x for f in names.values() for x in ("-I", f)], main,
          *[f / f"{n}.c" for n, f in names.items()], "-o", exe, "-lm"])
+    # every function of the API, under each build's name
+    assert {f"{n}{f.removeprefix('pam_ftc')}" for n in names for f in FUNCTIONS} <= {s for _, s in nm_symbols(exe)}
     got = dict(line.split(" ", 1) for line in run([exe]).stdout.splitlines())
     assert set(got) == set(names)
     assert got["knee"].endswith("double") and got["knee_f32"].endswith("single")

@@ -3,9 +3,11 @@
  *
  * A fixed-rate control loop: pam_ftc_init() once (it validates the gains and derives their
  * constants), then every sample period ts it reads the joint (angle, velocity), evaluates the
- * reference, calls pam_ftc_step() and applies the command. Gains changed at run time would go
- * through pam_ftc_set_gains(), which keeps the estimates (and keeps the old gains if it refuses).
- * The hardware access is stubbed (sensor_read, actuator_write, a crude plant model standing in
+ * reference, calls pam_ftc_step() and writes the two valve voltages pam_ftc_valve_voltages() makes of
+ * its command (eqs 2-3: muscle 1, the one that pulls theta positive, gets u0 + c_u*v, muscle 2
+ * u0 - c_u*v, each within the valve's range). Gains changed at run time would go through
+ * pam_ftc_set_gains(), which keeps the estimates (and keeps the old gains if it refuses).
+ * The hardware access is stubbed (sensor_read, valve_write, a crude plant model standing in
  * for the joint) so that the program builds and runs on QEMU's mps2-an386 with startup.c /
  * an386.ld; replace the stubs with the board's ADC/encoder and DAC/valve drivers. The same file
  * builds with the double controller (generated/c) and for the Cortex-M3 (mps2-an385): the target
@@ -25,7 +27,8 @@
  *
  * Error handling follows the contract in pam_ftc.h: on any error code the controller has already
  * written the safe command v = 0 (except PAM_FTC_ERR_ARG, which writes nothing) and left the
- * estimates untouched, so the loop applies out.v in every case and only decides what to do next.
+ * estimates untouched, so the loop applies out.v in every case (v = 0: both valves at u0) and only
+ * decides what to do next.
  */
 #include <math.h>
 #include <stdint.h>
@@ -50,7 +53,8 @@
                                      (python -m firmware build passes fewer for a long sample period) */
 #endif
 #define MAX_CONSECUTIVE_FAULTS 10u
-#define V_LIMIT 10.0f             /* [V] actuator saturation (application-specific) */
+#define VALVE_MUSCLE_1 0          /* DAC channel of muscle 1's valve (u_l1: pulls theta positive) */
+#define VALVE_MUSCLE_2 1          /* DAC channel of muscle 2's valve (u_l2) */
 
 typedef struct {
     float x1, x2;                 /* [rad], [rad/s] */
@@ -61,6 +65,9 @@ typedef struct {
 /* the stub's joint: a damped double integrator, started where the params file starts the joint */
 static float plant_x1 = (PAM_EXAMPLE_X1_0), plant_x2 = (PAM_EXAMPLE_X2_0);
 
+/* the stub's valves: the voltage last written to each DAC channel, at rest u0 */
+static float valve_volts[2] = {(float)(PAM_FTC_U0), (float)(PAM_FTC_U0)};
+
 static int sensor_read(joint_measurement *m)
 {
     m->x1 = plant_x1;
@@ -68,9 +75,16 @@ static int sensor_read(joint_measurement *m)
     return 1;                     /* 0 would mean: no valid sample (e.g. encoder fault) */
 }
 
-static void actuator_write(float v, float ts)
+static void valve_write(int channel, float volts)
 {
-    float a = 2.0f * v - 1.0f * plant_x2 - 4.0f * plant_x1;   /* stub dynamics, not the paper's */
+    valve_volts[channel] = volts; /* a board writes the valve's DAC here (0..10 V, 4..20 mA, ...) */
+}
+
+/* The stub joint over one sample: muscle 1's valve above muscle 2's turns it positive. */
+static void plant_advance(float ts)
+{
+    const float u = (valve_volts[VALVE_MUSCLE_1] - valve_volts[VALVE_MUSCLE_2]) / (float)(PAM_FTC_C_U);
+    float a = u - 1.0f * plant_x2 - 4.0f * plant_x1;          /* stub dynamics, not the paper's */
     plant_x1 += ts * plant_x2;
     plant_x2 += ts * a;
 }
@@ -107,6 +121,7 @@ int main(void)
     pam_ftc_state state;
     pam_ftc_input in;
     pam_ftc_output out;
+    pam_ftc_real u_l1, u_l2;
     joint_measurement m;
     uint32_t k, faults = 0u, consecutive = 0u;
     int rc;
@@ -175,13 +190,16 @@ int main(void)
         if (rc != PAM_FTC_OK) {
             out.v = 0.0f;                 /* already so by contract; explicit for ERR_ARG */
         }
-        /* Saturate to the actuator's range (the control law itself is unbounded). */
-        if (out.v > V_LIMIT) {
-            out.v = V_LIMIT;
-        } else if (out.v < -V_LIMIT) {
-            out.v = -V_LIMIT;
+        /* out.v is the differential command u of eqs (2)-(3): the valves get u0 +- c_u*u, each limited
+           to their range [PAM_FTC_U_L_MIN, PAM_FTC_U_L_MAX] (the control law itself is unbounded) */
+        if (pam_ftc_valve_voltages(&out, &u_l1, &u_l2) != PAM_FTC_OK) {
+            actuator_safe();              /* cannot happen: out.v is finite after every step */
+            printf("pam_ftc_valve_voltages: command not finite at sample %lu\n", (unsigned long)k);
+            return 1;
         }
-        actuator_write(out.v, gains.ts);
+        valve_write(VALVE_MUSCLE_1, (float)u_l1);
+        valve_write(VALVE_MUSCLE_2, (float)u_l2);
+        plant_advance(gains.ts);
     }
     printf("example: %lu samples, %lu controller errors, x1 = %d mrad, s = %d mrad/s\n",
            (unsigned long)k, (unsigned long)faults, (int)(1000.0f * plant_x1),

@@ -1,6 +1,6 @@
 # CMakeLists.txt -- GENERATED FILE, DO NOT EDIT. Regenerate with `make regenerate`.
 # Generator: pam-ftc codegen 0.1.0, template CMakeLists.txt.j2; CasADi 3.8.2
-# Params: paper.toml, SHA-256 19f448e83f27103abcdd9eb5388af400bab4dfaf3ab0da48c46252f0e745086a
+# Params: paper.toml, SHA-256 9cf111c2594f9e5d13a4f01332d02fc58595498ce42be8b5908ff228828c5a90
 # Variant: regressor "paper", discretization "euler", double precision
 #
 # Static library target `pam_ftc`; in a firmware project: add_subdirectory(path/to/this/folder)

@@ -6,7 +6,7 @@
  * -ffreestanding do not change them; -ffast-math and x87 excess precision would.
  *
  * Generator: pam-ftc codegen 0.1.0, template pam_ftc.c.j2; CasADi 3.8.2
- * Params:    paper.toml, SHA-256 19f448e83f27103abcdd9eb5388af400bab4dfaf3ab0da48c46252f0e745086a
+ * Params:    paper.toml, SHA-256 9cf111c2594f9e5d13a4f01332d02fc58595498ce42be8b5908ff228828c5a90
  * Variant:   regressor "paper", discretization "euler", double precision (double)
  *
  * Robust adaptive fault-tolerant angle-tracking controller for a joint driven by two pneumatic
@@ -302,6 +302,30 @@ int pam_ftc_step(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *out
             const pam_ftc_real r[PAM_FTC_N_SLOW] = {w15, w48, w51, w53, w62, w65, w68, w71, w72, w74, w33, w18};
             rc = pam_ftc_slow(st, in, out, r);
         }
+    }
+    return rc;
+}
+
+/* x limited to the valve's physical range [PAM_FTC_U_L_MIN, PAM_FTC_U_L_MAX] by comparisons alone (no
+ * libm): a limited value is exactly the bound. x is never NaN here (u0 +- c_u*v of a finite v). */
+static pam_ftc_real pam_ftc_valve_limit(pam_ftc_real x)
+{
+    return (x < PAM_FTC_U_L_MIN) ? PAM_FTC_U_L_MIN : ((x > PAM_FTC_U_L_MAX) ? PAM_FTC_U_L_MAX : x);
+}
+
+/* Eqs (2)-(3): muscle 1's valve gets u0 + c_u*v, muscle 2's u0 - c_u*v, each limited to the valve's range. */
+int pam_ftc_valve_voltages(const pam_ftc_output *out, pam_ftc_real *u_l1, pam_ftc_real *u_l2)
+{
+    int rc;
+    if ((out == NULL) || (u_l1 == NULL) || (u_l2 == NULL)) {
+        rc = PAM_FTC_ERR_ARG;
+    } else if (isfinite(out->v) == 0) {
+        rc = PAM_FTC_ERR_INPUT;
+    } else {
+        const pam_ftc_real c_u_v = PAM_FTC_C_U*out->v;
+        *u_l1 = pam_ftc_valve_limit(PAM_FTC_U0 + c_u_v);
+        *u_l2 = pam_ftc_valve_limit(PAM_FTC_U0 - c_u_v);
+        rc = PAM_FTC_OK;
     }
     return rc;
 }

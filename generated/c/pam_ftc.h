@@ -6,7 +6,7 @@
  * -ffreestanding do not change them; -ffast-math and x87 excess precision would.
  *
  * Generator: pam-ftc codegen 0.1.0, template pam_ftc.h.j2; CasADi 3.8.2
- * Params:    paper.toml, SHA-256 19f448e83f27103abcdd9eb5388af400bab4dfaf3ab0da48c46252f0e745086a
+ * Params:    paper.toml, SHA-256 9cf111c2594f9e5d13a4f01332d02fc58595498ce42be8b5908ff228828c5a90
  * Variant:   regressor "paper", discretization "euler", double precision (double)
  *
  * Robust adaptive fault-tolerant angle-tracking controller for a joint driven by two pneumatic
@@ -100,7 +100,15 @@ typedef double pam_ftc_real;
 #define PAM_FTC_SATURATE 0
 /* For a boot log: which generator made this file, from which params file (SHA-256 of its bytes). */
 #define PAM_FTC_GENERATOR_VERSION "0.1.0"
-#define PAM_FTC_PARAMS_SHA256 "19f448e83f27103abcdd9eb5388af400bab4dfaf3ab0da48c46252f0e745086a"
+#define PAM_FTC_PARAMS_SHA256 "9cf111c2594f9e5d13a4f01332d02fc58595498ce42be8b5908ff228828c5a90"
+
+/* The valves, eqs (2)-(3), from paper.toml: pam_ftc_valve_voltages() gives muscle 1 the voltage
+ * u_l1 = PAM_FTC_U0 + PAM_FTC_C_U*u and muscle 2 u_l2 = PAM_FTC_U0 - PAM_FTC_C_U*u, each limited to the
+ * valve's physical range [PAM_FTC_U_L_MIN, PAM_FTC_U_L_MAX]. */
+#define PAM_FTC_U0 0.5  /* [V] eqs (2)-(3): bias voltage of both valves ([physical] u0) */
+#define PAM_FTC_C_U 1.0  /* [V/V] eqs (2)-(3): voltage coefficient: u_l1 = u0 + c_u*u, u_l2 = u0 - c_u*u ([physical] c_u) */
+#define PAM_FTC_U_L_MIN 0.0  /* [V] eqs (2)-(3): lowest voltage a valve takes ([actuator] u_l_min) */
+#define PAM_FTC_U_L_MAX 2.0  /* [V] eqs (2)-(3): highest voltage a valve takes ([actuator] u_l_max) */
 
 /** Gains of eqs (9), (18)-(22) and the sample period; each must be finite and > 0. */
 typedef struct {
@@ -142,7 +150,7 @@ typedef struct {
 
 /** Results of one sample. */
 typedef struct {
-    pam_ftc_real v;  /* [V] eq (18): control signal v = -gamma0*s + v_a + v_r (the faulty actuator applies rho*v + phi) */
+    pam_ftc_real v;  /* [V] eq (18): v = -gamma0*s + v_a + v_r: the differential command u of eqs (2)-(3), V (under a fault the valves receive rho*v + phi; pam_ftc_valve_voltages gives u_l1, u_l2) */
     pam_ftc_real s;  /* [rad/s] eq (9): filtered tracking error s = lambda_s*(x1 - yd) + (x2 - yd_dot) */
 } pam_ftc_output;
 
@@ -158,6 +166,18 @@ int pam_ftc_init(pam_ftc_state *st, const pam_ftc_gains *g);
 
 /** One controller sample, as the contract above says. Returns PAM_FTC_OK or an error code. */
 int pam_ftc_step(pam_ftc_state *st, const pam_ftc_input *in, pam_ftc_output *out);
+
+/** The two valve voltages of eqs (2)-(3) for the command out->v of a step (a failed step's v = 0 gives
+ *  both u0):
+ *      *u_l1 = PAM_FTC_U0 + PAM_FTC_C_U*u   muscle 1: contraction eps1 = eps0 + r*theta/l0, it pulls theta positive
+ *      *u_l2 = PAM_FTC_U0 - PAM_FTC_C_U*u   muscle 2: contraction eps2 = eps0 - r*theta/l0, it pulls theta negative
+ *  (J*theta_ddot + b_v*theta_dot + d = (F1 - F2)*r), each limited to the valve's physical range
+ *  [PAM_FTC_U_L_MIN, PAM_FTC_U_L_MAX]; a voltage so limited is exactly that bound. out->v is the
+ *  differential command u of eqs (2)-(3) as the controller sends it: an actuator fault, if any, acts
+ *  between, and the valves then receive u = rho*v + phi, which the firmware cannot know.
+ *  PAM_FTC_ERR_ARG if a pointer is NULL, PAM_FTC_ERR_INPUT if out->v is not finite (nothing written in
+ *  either case); else PAM_FTC_OK. out->v is read before anything is written (u_l1 may point into *out). */
+int pam_ftc_valve_voltages(const pam_ftc_output *out, pam_ftc_real *u_l1, pam_ftc_real *u_l2);
 
 #ifdef __cplusplus
 }

@@ -719,6 +719,104 @@ static int test_step_range(void)
     return 0;
 }
 
+/* Eqs (2)-(3): pam_ftc_valve_voltages gives muscle 1 u0 + c_u*v and muscle 2 u0 - c_u*v, each limited
+ * to [PAM_FTC_U_L_MIN, PAM_FTC_U_L_MAX] (exactly the bound when limited); NULL -> ERR_ARG and a
+ * non-finite v -> ERR_INPUT, writing nothing. */
+static double valve_limit(double x)
+{
+    return x < (double)PAM_FTC_U_L_MIN ? (double)PAM_FTC_U_L_MIN
+         : (x > (double)PAM_FTC_U_L_MAX ? (double)PAM_FTC_U_L_MAX : x);
+}
+
+/* One valve voltage u against its double reference u0 + sign*c_u*v: near it, and exactly the bound
+ * when the reference is clearly beyond one (by more than this precision's rounding). */
+static int valve_check(pam_ftc_real u, double v, double sign)
+{
+    const double raw = (double)PAM_FTC_U0 + sign * (double)PAM_FTC_C_U * v;
+    const double tol = is_double_build() ? 1e-15 : 1e-6;
+    CHECK(near_d((double)u, valve_limit(raw), tol));
+    if (raw < (double)PAM_FTC_U_L_MIN - tol * (1.0 + fabs((double)PAM_FTC_U_L_MIN))) {
+        CHECK(u == PAM_FTC_U_L_MIN);
+    }
+    if (raw > (double)PAM_FTC_U_L_MAX + tol * (1.0 + fabs((double)PAM_FTC_U_L_MAX))) {
+        CHECK(u == PAM_FTC_U_L_MAX);
+    }
+    return 0;
+}
+
+static int test_valve_voltages(void)
+{
+    const double span = (double)PAM_FTC_U_L_MAX - (double)PAM_FTC_U_L_MIN;
+    const double c_u = (double)PAM_FTC_C_U;
+    const double vs[] = {0.0, -0.0, 0.01, -0.01, 0.1 * span / c_u, -0.1 * span / c_u,
+                         ((double)PAM_FTC_U_L_MAX - (double)PAM_FTC_U0) / c_u,
+                         ((double)PAM_FTC_U0 - (double)PAM_FTC_U_L_MIN) / c_u,
+                         -((double)PAM_FTC_U_L_MAX - (double)PAM_FTC_U0) / c_u,
+                         -((double)PAM_FTC_U0 - (double)PAM_FTC_U_L_MIN) / c_u,
+                         2.0 * span / c_u, -2.0 * span / c_u, 1e6, -1e6, 1e30, -1e30};
+    pam_ftc_output out;
+    pam_ftc_real u_l1, u_l2;
+    const pam_ftc_real sentinel = (pam_ftc_real)-12345.5;
+    size_t i;
+    int k;
+    CHECK(PAM_FTC_U_L_MIN < PAM_FTC_U0 && PAM_FTC_U0 < PAM_FTC_U_L_MAX && PAM_FTC_C_U > (pam_ftc_real)0);
+    g_what = "valve_voltages: v = vs[index]";
+    for (i = 0; i < sizeof vs / sizeof vs[0]; ++i) {
+        g_index = (int)i;
+        fill_out_sentinel(&out);
+        out.v = (pam_ftc_real)vs[i];
+        CHECK(pam_ftc_valve_voltages(&out, &u_l1, &u_l2) == PAM_FTC_OK);
+        CHECK(u_l1 >= PAM_FTC_U_L_MIN && u_l1 <= PAM_FTC_U_L_MAX);
+        CHECK(u_l2 >= PAM_FTC_U_L_MIN && u_l2 <= PAM_FTC_U_L_MAX);
+        CHECK(out.v > (pam_ftc_real)0 ? u_l1 >= u_l2 : (out.v < (pam_ftc_real)0 ? u_l1 <= u_l2 : u_l1 == u_l2));
+        CHECK(valve_check(u_l1, (double)out.v, 1.0) == 0);
+        CHECK(valve_check(u_l2, (double)out.v, -1.0) == 0);
+        if (vs[i] == 0.0) {
+            CHECK(u_l1 == PAM_FTC_U0 && u_l2 == PAM_FTC_U0);
+        }
+        if (vs[i] >= 1e6) {
+            CHECK(u_l1 == PAM_FTC_U_L_MAX && u_l2 == PAM_FTC_U_L_MIN);
+        } else if (vs[i] <= -1e6) {
+            CHECK(u_l1 == PAM_FTC_U_L_MIN && u_l2 == PAM_FTC_U_L_MAX);
+        }
+    }
+    g_what = "valve_voltages: v set to non-finite value index";
+    for (k = 0; k < N_NONFINITE; ++k) {
+        g_index = k;
+        out.v = nonfinite(k);
+        u_l1 = sentinel;
+        u_l2 = sentinel;
+        CHECK(pam_ftc_valve_voltages(&out, &u_l1, &u_l2) == PAM_FTC_ERR_INPUT);
+        CHECK(u_l1 == sentinel && u_l2 == sentinel);
+    }
+    g_what = "";
+    g_index = -1;
+    out.v = (pam_ftc_real)0.25;
+    u_l1 = sentinel;
+    u_l2 = sentinel;
+    CHECK(pam_ftc_valve_voltages(NULL, &u_l1, &u_l2) == PAM_FTC_ERR_ARG);
+    CHECK(pam_ftc_valve_voltages(&out, NULL, &u_l2) == PAM_FTC_ERR_ARG);
+    CHECK(pam_ftc_valve_voltages(&out, &u_l1, NULL) == PAM_FTC_ERR_ARG);
+    CHECK(pam_ftc_valve_voltages(NULL, NULL, NULL) == PAM_FTC_ERR_ARG);
+    CHECK(u_l1 == sentinel && u_l2 == sentinel && out.v == (pam_ftc_real)0.25);
+    /* out->v is read before anything is written: u_l1 may be out.v itself */
+    CHECK(pam_ftc_valve_voltages(&out, &out.v, &u_l2) == PAM_FTC_OK);
+    CHECK(valve_check(out.v, 0.25, 1.0) == 0 && valve_check(u_l2, 0.25, -1.0) == 0);
+    /* after a refused step (out.v = 0) both valves get u0 */
+    {
+        pam_ftc_gains g;
+        pam_ftc_state st;
+        pam_ftc_input in;
+        CHECK(prepare(&g, &st, &in) == 0);
+        in.x1 = (pam_ftc_real)NAN;
+        fill_out_sentinel(&out);
+        CHECK(pam_ftc_step(&st, &in, &out) == PAM_FTC_ERR_INPUT);
+        CHECK(pam_ftc_valve_voltages(&out, &u_l1, &u_l2) == PAM_FTC_OK);
+        CHECK(u_l1 == PAM_FTC_U0 && u_l2 == PAM_FTC_U0);
+    }
+    return 0;
+}
+
 int main(void)
 {
     RUN(test_gains_default);
@@ -732,6 +830,7 @@ int main(void)
     RUN(test_step_bad_input);
     RUN(test_step_bad_state);
     RUN(test_step_range);
+    RUN(test_valve_voltages);
 #ifdef PAM_FTC_EPS_W
 #define VARIANT_ROBUST ", robust sampled"
 #else
