@@ -88,7 +88,7 @@ def controller_step(regressor: str = "paper", discretization: str = "euler", rob
     forms each gain product and shared quantity once; equal to derivation.control_law.controller_step.
     Variants with compile-time constants (robust 'sampled': b, eps_w; saturate: u_max) take them as
     further inputs after the layout's, in layout.step_constants order (values: constant_values).
-    With saturation, output v is the limited command (what the valve gets).
+    With saturation, output v is the limited differential command |v| <= u_max (the fault then acts on it).
     """
     sx, mapping, names = _step_inputs(constants=step_constants(robust, saturate))
     tr = Translator(mapping)

@@ -23,7 +23,7 @@ k0 = sp.Symbol("k_0", real=True)                   # printed in eq (5), never de
 theta = sp.Symbol("theta", real=True)              # joint angle
 theta_dot = sp.Symbol(r"\dot{\theta}", real=True)
 theta_ddot = sp.Symbol(r"\ddot{\theta}", real=True)
-u = sp.Symbol("u", real=True)                      # control input (valve command)
+u = sp.Symbol("u", real=True)                      # the differential command the valves receive, u_l = u0 +- c_u*u (2)-(3)
 d = sp.Symbol("d", real=True)                      # external disturbance
 
 # Eqs (5)-(7)
