@@ -1,4 +1,5 @@
-"""`python -m derivation` (= make verify): run every check of the paper and write the report."""
+"""`python -m derivation` (= make verify): run every check of the paper and write the report (report.md,
+report.json and the noise-gain figure noise_gain.png/.svg, one all-or-nothing set)."""
 from __future__ import annotations
 
 import argparse
@@ -10,6 +11,7 @@ from .checks import Context, run_all
 from .cli import GENERATED, check_out, default_out, guarded, load_checked
 from .params import DEFAULT_PARAMS
 from .report import count_line, diff_against_disk, report_json, report_md, write_atomic
+from .noise import noise_figure
 from .scenario import scenario_values
 
 DEFAULT_OUT = GENERATED / "derivation"
@@ -24,7 +26,7 @@ def _main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog=TOOL,
         description="Derive the paper's model and proof with SymPy, check every printed claim, and write "
-                    "report.md and report.json. Exit 0: every check ran (errata included); 1: a check "
+                    "report.md, report.json and the figure noise_gain.png/.svg. Exit 0: every check ran (errata included); 1: a check "
                     "could not be evaluated; 2: the params file or an option is invalid, or the design "
                     "does not apply (eta <= 0); 130: interrupted. On a non-zero exit nothing is written.")
     ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: %(default)s)")
@@ -50,11 +52,12 @@ def _main(argv: list[str] | None = None) -> int:
         print("error: report not written", file=sys.stderr)
         return 1
     files = {args.out / "report.md": report_md(ctx, outcome.checks),
-             args.out / "report.json": report_json(ctx, outcome.checks)}
+             args.out / "report.json": report_json(ctx, outcome.checks),
+             **{args.out / name: data for name, data in noise_figure(ctx.params, ctx.values).items()}}
     if args.check:
         return _check(files)
     write_atomic(files)
-    print(f"{count_line(outcome.checks)} -> {os.path.relpath(args.out)}/report.md, report.json")
+    print(f"{count_line(outcome.checks)} -> {os.path.relpath(args.out)}/report.md, report.json, noise_gain.png/svg")
     return 0
 
 

@@ -11,10 +11,15 @@ zero), proves an inequality symbolically, or samples it densely with a stated to
 
 A verdict that rests on an unprinted value or a units reading names it (``assumption``) and the
 range of it over which the verdict holds (``holds_for``), both computed from the params file.
-A failing claim never aborts the run.
+A corrected form that recommends a setting of the params file carries it as ``remedy`` (section ->
+key -> value, applied by derivation.remedy.apply_remedy; {} when the file needs no change because the
+toolkit already uses the corrected form); tests/test_remedies.py runs every remedy in the loop.
+``id`` names the check across runs and files: its check function and its position among that
+function's checks (assigned by run_all). A failing claim never aborts the run.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable, Iterable
 
@@ -38,6 +43,8 @@ class Check:
     corrected: str = ""    # errata only: the corrected form the toolkit uses
     assumption: str = ""   # the unprinted value or units reading the verdict rests on, with the file's value
     holds_for: str = ""    # the range of that assumption over which the verdict holds (computed)
+    remedy: dict | None = field(default=None, compare=False)   # params overrides the corrected form recommends
+    id: str = ""           # "<check function>:<ordinal>", assigned by run_all
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
@@ -48,6 +55,8 @@ class Check:
             raise ValueError(f"looser claim at eq {self.equation} needs its tight form and no correction")
         if self.holds_for and not self.assumption:
             raise ValueError(f"check at eq {self.equation} gives a range but not the assumption it ranges over")
+        if self.remedy is not None and not self.corrected:
+            raise ValueError(f"check at eq {self.equation} has a remedy but no corrected form it implements")
 
 
 @dataclass(frozen=True)
@@ -160,11 +169,12 @@ class Outcome:
 
 def run_all(ctx: Context) -> Outcome:
     """Run every registered check; a check that raises is a failure to evaluate, not an erratum."""
-    from . import checks_model, checks_proof, checks_section5, checks_actuator, checks_sampled, checks_referee  # noqa: F401  (registers the checks)
+    from . import (checks_model, checks_proof, checks_section5, checks_actuator, checks_sampled,  # noqa: F401
+                   checks_input_gain, checks_emulation, checks_noise, checks_referee)   # (registers the checks)
     out = Outcome()
     for fn in REGISTRY:
         try:
-            out.checks.extend(fn(ctx))
+            out.checks.extend(dataclasses.replace(c, id=f"{fn.__name__}:{i}") for i, c in enumerate(fn(ctx)))
         except Exception as exc:  # reported by the CLI, which then exits non-zero
             out.failures.append((fn.__name__, f"{type(exc).__name__}: {exc}"))
     return out

@@ -1,6 +1,8 @@
 """Checks of the sampled loop (not in the paper): the (e1, s) dynamics under zero-order hold, the
-sample-rate condition, the sampled-safe width eps_s, Lemma 1 and Theorem 1 for it, and the params
-file's numbers. Every claim is proved with SymPy or sampled densely (seeded, tolerance stated)."""
+sample-rate condition, the sampled-safe width eps_s, Lemma 1 and Theorem 1 for the continuous-time
+law with that width, and the params file's numbers. Every claim is proved with SymPy or sampled
+densely (seeded, tolerance stated). Theorem 1 is a guarantee of the continuous-time law: what the
+sampled loop inherits of it is in checks_emulation."""
 from __future__ import annotations
 
 import numpy as np
@@ -11,13 +13,15 @@ from .checks import Check, Context, check, is_zero, tex
 from .checks_proof import RNG_SEED, SAMPLES, TOL
 from .control_law import TS, control_law
 from .lyapunov import eq30_bound, kappa, lemma1_at_argmax, lemma1_kappa
-from .sampled import (B_GAIN, EPS_W, G_W, K_SAMPLE, K_SLOPE, eps_s, eps_s_uncapped, eps_v_min,
+from .input_gain import largest_theta_for, operating_range
+from .remedy import ts_remedy
+from .sampled import (B_GAIN, EPS_W, G_W, K_SAMPLE, K_SLOPE, comparison_tail, eps_s, eps_s_uncapped, eps_v_min,
                       eq8_9_error_dynamics, eq30_bound_sampled, exact_fast_eigenvalue_of, g_cap, g_crit,
                       g_crit_sampled, input_gain_bound, leading_fast_eigenvalue, lemma1_any_width,
                       robust_slope, robust_slope_at, sample_condition_lhs, sample_map_eigen_series,
-                      sampled_loop_values, ts_max, zoh_discretization)
+                      sampled_loop_values, theorem1_sampled_tight, ts_max, zoh_discretization)
 
-EQ, LEMMA, THEOREM = "Sampled loop", "Lemma 1 (eps_s)", "Theorem 1 (sampled)"
+EQ, LEMMA, THEOREM = "Sampled loop", "Lemma 1 (eps_s)", "Theorem 1 (continuous-time law with width eps_s)"
 _ok = {True: "verified", False: "erratum"}
 
 
@@ -95,12 +99,14 @@ def sampled_fast_eigenvalue(ctx: Context):
     below_one = (1 - lead_pos).is_positive
     iff = bool(decreasing and below_one and is_zero(at_bar - (1 - TS * B_GAIN * K_SLOPE)))
     cond = sample_condition_lhs()
-    yield Check(EQ, "(toolkit) one sample contracts s without a sign flip, for every rho in [rho_min, rho_bar], "
-                "iff ts b (gamma0 + (G_hat^T w)^2/eps_v) <= 1, b = rho_bar omega2",
+    yield Check(EQ, "(toolkit) one sample of (7) contracts s without a sign flip, for every rho in [rho_min, rho_bar], "
+                "iff ts b (gamma0 + (G_hat^T w)^2/eps_v) <= 1 with b = rho_bar omega2; the toolkit's b >= rho_bar "
+                "omega2 (it also bounds the input gain of (1)-(4)) makes the condition sufficient",
                 _ok[iff], "the leading eigenvalue 1 - ts rho omega2 K is < 1 (omega2 > 0, as eta > 0) and "
                 "decreasing in rho, so it is >= 0 on [rho_min, rho_bar] iff it is at rho_bar (necessary: rho_bar "
                 "is in the interval; sufficient: monotone), i.e. iff ts b K <= 1; K = -dv/ds at s = 0 = "
-                f"{tex(robust_slope())}. For this file b = {b:.6g}, and the condition reads {loop.ts_b_gamma0:.6g} "
+                f"{tex(robust_slope())}. For this file b = {b:.6g} (rho_bar omega2 = {rho_bar * val.omega2:.6g}), and the "
+                f"condition reads {loop.ts_b_gamma0:.6g} "
                 f"+ {ts * b / g.eps_v:.6g} (G_hat^T w)^2 <= 1",
                 tex(sp.Le(cond, 1)), r"0 \leq 1 - t_s\rho\omega_2 K < 1\ \forall\rho\in[\rho_{\min}, \bar\rho]",
                 corrected=_fails(iff))
@@ -162,31 +168,46 @@ def sampled_readings(ctx: Context):
 
 @check
 def sampled_file_condition(ctx: Context):
-    """The params file's numbers: g_crit (robust = "paper") and ts b gamma0 <= 1/2 (robust = "sampled")."""
+    """The params file's numbers: g_crit (robust = "paper") and ts b gamma0 <= 1/2 (robust = "sampled"),
+    with b = rho_bar sup d(x2')/du over the file's operating range (derivation.input_gain)."""
     prm = ctx.params
     loop = sampled_loop_values(prm, ctx.values)
     g, ts = prm.gains, loop.ts
     name = prm.scenario.name
     ok = loop.g_crit is not None
+    remedy = ts_remedy(prm, loop.b)
+    fix_ts = remedy["simulation"]["ts"]
     rows = "; ".join(f"at g = {r['g_over_g_crit']} g_crit: ts_max = {r['ts_max']:.6g} s, eps_v_min = {_g(r['eps_v_min'])}"
                      for r in loop.at_g if r["g_over_g_crit"] != 1)
     yield Check(EQ, f"{name}: with ts = {ts:.6g} s and eps_v = {g.eps_v:.6g}, robust = \"paper\" keeps one sample "
                 f"contractive while |G_hat^T w| <= g_crit", _ok[ok],
-                f"b = rho_bar omega2 = {loop.rho_bar:.6g} x {ctx.values.omega2:.6g} = {loop.b:.6g}, ts b gamma0 = "
+                f"b = rho_bar sup d(x2')/du = {loop.rho_bar:.6g} x {loop.b / loop.rho_bar:.6g} = {loop.b:.6g}, ts b gamma0 = "
                 f"{loop.ts_b_gamma0:.6g}, g_crit = {_g(loop.g_crit)}" + (f"; {rows}" if rows else "")
                 + ("" if ok else f"; {loop.null_reasons['g_crit']}"),
                 r"|\hat{\mathcal{G}}^Tw| \leq g_{\mathrm{crit}}", rf"g_{{\mathrm{{crit}}}} = {_g(loop.g_crit)}",
-                corrected=_fails(ok, rf"t_s < 1/(b\gamma_0) = {1 / (loop.b * g.gamma0):.6g}\ \mathrm{{s}}"))
+                corrected=_fails(ok, rf"t_s < 1/(b\gamma_0) = {1 / (loop.b * g.gamma0):.6g}\ \mathrm{{s}}:\ "
+                                     rf"t_s = {fix_ts:.6g}\ \mathrm{{s}}"),
+                remedy=None if ok else remedy)
     holds = loop.sampled_condition_holds
+    rng = operating_range(prm)
+    up_to = largest_theta_for(prm, 0.5)
     yield Check(EQ, f"{name}: the sampled variant's condition ts b gamma0 <= 1/2 holds", _ok[holds],
-                f"ts b gamma0 = {loop.ts_b_gamma0:.6g}; eps_s = eps_v + min(2 ts b g^2, eps_w) with eps_w = "
+                f"ts b gamma0 = {loop.ts_b_gamma0:.6g}, margin 1/2 - ts b gamma0 = {0.5 - loop.ts_b_gamma0:.6g}; "
+                f"eps_s = eps_v + min(2 ts b g^2, eps_w) with eps_w = "
                 f"{loop.eps_w:.6g} reaches its cap at g_cap = {loop.g_cap:.6g}; the sampled variant tolerates "
                 f"|G_hat^T w| <= {_g(loop.g_crit_sampled)} against g_crit = {_g(loop.g_crit)} of robust = \"paper\" "
                 f"(this file selects robust = \"{prm.controller.robust}\")"
                 + ("" if holds else "; ts b gamma0 > 1/2, so the widening alone does not keep every sample contractive"),
                 r"t_s b\gamma_0 \leq 1/2", rf"t_s b\gamma_0 = {loop.ts_b_gamma0:.6g}",
                 corrected=_fails(holds, rf"t_s \leq 1/(2b\gamma_0) = {1 / (2 * loop.b * g.gamma0):.6g}\ \mathrm{{s}}"
-                                 rf"\ \text{{or}}\ \gamma_0 \leq 1/(2t_sb) = {1 / (2 * ts * loop.b):.6g}"))
+                                 rf":\ t_s = {fix_ts:.6g}\ \mathrm{{s}}"),
+                remedy=None if holds else remedy,
+                assumption=f"b = {loop.b:.6g} 1/(V s^2) bounds rho d(x2')/du: rho <= rho_bar = {loop.rho_bar:.6g} and "
+                           f"{rng.text()}",
+                holds_for=("no operating range (ts rho_bar omega2 gamma0 > 1/2 already at theta = 0)" if up_to is None
+                           else f"every operating range |theta| <= {up_to:.6g} rad (the reachable angle is "
+                                f"{rng.reach:.6g} rad)" if holds else
+                           f"an operating range |theta| <= {up_to:.6g} rad only"))
 
 
 @check
@@ -281,25 +302,38 @@ def lemma1_sampled(ctx: Context):
 
 @check
 def theorem1_sampled_bound(ctx: Context):
-    """Theorem 1 with eps_s: mu2 gains kappa eps_w, mu1 unchanged; the file's numbers."""
+    """Theorem 1 for the continuous-time law with width eps_s: mu2 gains kappa (eps_s - eps_v) <= kappa eps_w,
+    mu1 unchanged; the tight form with lim sup(eps_s - eps_v), the cap as the worst case; the file's numbers."""
     gap = sp.simplify(eq30_bound_sampled() - eq30_bound())
-    ok = is_zero(gap - kappa * EPS_W) and bool(gap.is_nonnegative)
-    yield Check(THEOREM, "with robust = \"sampled\", (30)-(31) hold with kappa eps_v replaced by kappa (eps_v + eps_w): "
-                "mu2_s = mu2 + kappa eps_w >= mu2, mu1 unchanged, and lim sup |s| <= sqrt(2 eta mu2_s/mu1)",
-                _ok[ok], f"the sampled (30) minus the paper's is {tex(gap)} >= 0 (SymPy), with no term in s, p~ or G~, "
-                "so mu1 = min(2 eta gamma0, h1 gamma1, h2 gamma2) is unchanged; the comparison solution of "
-                "Theorem 1 then gives (23) with mu2_s",
-                r"\mu_{2,s} = \mu_2 + \kappa\varepsilon_w", tex(sp.Eq(sp.Symbol(r"\mu_{2,s} - \mu_2"), gap)),
-                corrected=_fails(ok))
+    tail = comparison_tail()
+    mu1 = sp.Symbol("mu_1", positive=True)
+    ok = is_zero(gap - kappa * EPS_W) and bool(gap.is_nonnegative) and is_zero(tail - 1 / mu1)
+    yield Check(THEOREM, "for the continuous-time law with width eps_s (robust = \"sampled\"), (30)-(31) hold with "
+                "kappa eps_s(t) in place of kappa eps_v: lim sup V2 <= (mu2 + kappa lim sup(eps_s - eps_v))/mu1 <= "
+                "(mu2 + kappa eps_w)/mu1, mu1 unchanged, and lim sup |s| <= sqrt(2 eta mu2_s/mu1)",
+                _ok[ok], "Lemma 1 holds pointwise for the width eps_s(t), so V2' <= -mu1 V2 + mu2 + kappa (eps_s(t) - "
+                "eps_v); the comparison solution weights an offset held from T on by int_T^t e^(-mu1 (t - tau)) dtau "
+                f"-> {sp.sstr(tail)} (SymPy), which gives the tight form with L = lim sup(eps_s - eps_v), taken along a run "
+                "(the simulation summary); the cap L <= eps_w is its worst case, the sampled (30) minus the paper's at "
+                f"the cap being {tex(gap)} >= 0 with no term in s, p~ or G~ (mu1 = min(2 eta gamma0, h1 gamma1, "
+                "h2 gamma2) unchanged). A guarantee of the continuous-time law, not of the sampled loop (Sampled loop "
+                "checks: what the sampled loop inherits)",
+                r"\mu_{2,s} = \mu_2 + \kappa\varepsilon_w",
+                r"\limsup V_2 \leq (\mu_2 + \kappa\limsup(\varepsilon_s - \varepsilon_v))/\mu_1 \leq "
+                r"(\mu_2 + \kappa\varepsilon_w)/\mu_1", corrected=_fails(ok))
     loop = sampled_loop_values(ctx.params, ctx.values)
     kw = float(lemma1_kappa()) * loop.eps_w
     num_ok = all(abs(r["mu2_sampled"] - r["mu2"] - kw) <= 1e-9 * max(1.0, r["mu2_sampled"])
                  and r["s_bound_sampled"] >= r["s_bound"] for r in loop.bounds.values())
-    text = "; ".join(f"{reg}: mu2 = {r['mu2']:.6g} -> {r['mu2_sampled']:.6g}, bound {r['s_bound']:.6g} -> "
-                     f"{r['s_bound_sampled']:.6g}" for reg, r in loop.bounds.items())
-    yield Check(THEOREM, f"{ctx.params.scenario.name}: the sampled variant's mu2 and bound (23), both regressors",
-                _ok[num_ok], f"eps_w = {loop.eps_w:.6g}, kappa eps_w = {kw:.6g}, eta = {ctx.values.eta:.6g}; {text} "
-                "(paper variant -> sampled variant)",
-                r"\sqrt{2\eta\mu_{2,s}/\mu_1}",
-                r",\ ".join(f"{reg}: {r['s_bound_sampled']:.6g}" for reg, r in loop.bounds.items()),
+    text = "; ".join(f"{reg}: mu2 = {r['mu2']:.6g} -> {r['mu2_sampled']:.6g}, bound {r['s_bound']:.6g} (L = 0) to "
+                     f"{r['s_bound_sampled']:.6g} (L = eps_w)" for reg, r in loop.bounds.items())
+    half = theorem1_sampled_tight(ctx.values, ctx.params, ctx.params.controller.regressor, loop.eps_w / 2)[1]
+    yield Check(THEOREM, f"{ctx.params.scenario.name}: the widened mu2 and bound (23) of the continuous-time law with "
+                "width eps_s, both regressors", _ok[num_ok],
+                f"eps_w = {loop.eps_w:.6g} V rad/s, kappa eps_w = {kw:.6g}, eta = {ctx.values.eta:.6g}; {text}. The tight "
+                f"bound sqrt(2 eta (mu2 + kappa L)/mu1) lies between them (L = eps_w/2: {half:.6g} for the "
+                f"{ctx.params.controller.regressor} regressor); the simulation summary evaluates it with L observed "
+                "along the run",
+                r"\sqrt{2\eta(\mu_2 + \kappa L)/\mu_1},\ 0 \leq L \leq \varepsilon_w",
+                r",\ ".join(f"{reg}: [{r['s_bound']:.6g}, {r['s_bound_sampled']:.6g}]" for reg, r in loop.bounds.items()),
                 corrected=_fails(num_ok))

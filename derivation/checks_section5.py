@@ -15,7 +15,7 @@ from .actuator import feedforward_along_reference, start_command
 from .model import eq2_3_valve_voltages, eq4_contraction_ratios
 from .params import Params
 from .scenario import physical_subs, rho_of_t
-from .sensitivity import admissible_eps0, eps0_interval, fmt_set, start_note, valve_note
+from .sensitivity import admissible_eps0, eps0_interval, fmt_set, ratio_range_text, start_note, valve_note
 
 # A contraction ratio is a fraction of the rest length: 0 <= eps < 1 is the hard limit of the
 # model; real PAMs reach 0.25-0.35 at most (typical datasheet figure, stated as context).
@@ -132,9 +132,18 @@ def section5_assumptions(ctx: Context):
     for key, derived, why in rows:
         claim_tag = "not in the supplied text" if paper and key == "horizon" else tag
         extra = (dict(assumption=f"eps0 = {p.physical.eps0:.6g} ({tag})",
-                      holds_for=f"admissible eps0: {fmt_set(adm)} (both ratios in [0, 1) along the reference "
+                      holds_for=f"admissible eps0: {fmt_set(adm)} (both ratios in {ratio_range_text(p)} along the reference "
                                 f"|theta| <= {_g(abs(p.reference.amplitude))} rad)") if key == "eps0" else {})
         yield Check(scenario_eq(p), f"{key} ({claim_tag})", "assumption", why, "", derived, **extra)
+
+
+def _on_reference_fits(params: Params, u_max: float) -> dict | None:
+    """The start on the reference (derivation.remedy), offered when its u(0) fits |u| <= u_max for every phi."""
+    from .remedy import apply_remedy, start_on_reference
+    remedy = start_on_reference(params)
+    q = apply_remedy(params, remedy)
+    fits = all(abs(start_command(q, phi)[2]) <= u_max for phi in (params.fault.phi_min, params.fault.phi_max))
+    return remedy if fits else None
 
 
 @check
@@ -182,6 +191,7 @@ def section5_plausibility(ctx: Context):
     s0, v0, u0_val = start_command(prm, val.phi)
     u_l, u_r = (float(e.subs(sub).subs(S.u, u0_val)) for e in eq2_3_valve_voltages())
     ok0 = min(u_l, u_r) >= 0
+    remedy = None if ok0 else _on_reference_fits(prm, u_max)
     which = "the paper's Section 5" if prm.scenario.paper_section5 else "this scenario"
     yield Check(eq, f"the valve voltages at t = 0 (x1 = {_g(prm.initial.x1)} rad, x2 = {_g(prm.initial.x2)} rad/s) "
                 "are physical (u_l, u_r >= 0)", "verified" if ok0 else "erratum",
@@ -189,5 +199,7 @@ def section5_plausibility(ctx: Context):
                 f"so u_l = {u_l:.6g} V, u_r = {u_r:.6g} V"
                 + ("" if ok0 else f"; {which} is a simulation of the linear model (7), not of a realizable PAM joint"),
                 r"u_l(0), u_r(0)", rf"u_l(0) = {u_l:.4g},\ u_r(0) = {u_r:.4g}",
-                corrected="" if ok0 else r"\text{saturate } |u| \leq u_0/c_u \text{ or start near } y_d(0)",
-                **start_note(prm, u_max))
+                corrected="" if ok0 else (r"\text{start on the reference: } x_1(0) = y_d(0),\ x_2(0) = \dot y_d(0)"
+                                          if remedy is not None else
+                                          r"\text{the valves limit } u_l, u_r \text{ to their range (derivation.plant)}"),
+                remedy=remedy, **start_note(prm, u_max))

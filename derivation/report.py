@@ -10,7 +10,10 @@ from .checks import STATUSES, Check, Context
 from .params import Params
 from .sampled import sampled_loop_values
 from .scenario import ScenarioValues
+from .report_sections import (emulation_section, feasibility_section, feasibility_values, noise_values,
+                              plant_section, plant_values, remedy_text)
 from .sensitivity import DISTURBANCE_READINGS, sensitivity_values
+from .status_changes import changes_section
 
 # What each status means (report.md's header, the README and report.json's schema say the same).
 STATUS_DOCS = {
@@ -52,11 +55,19 @@ VALUE_DOCS = {
     "sampled_loop": ("", "the sampled loop's numbers (section below)", ""),
     "sensitivity": ("", "the paper's file only (else null): eps0's admissible range, the valve range and Theorem 1's "
                         "numbers under each reading (section below)", ""),
+    "plant": ("", "the plant's d_s reading (includes_damping; damping_rate b_v/J in 1/s), eps_max and the admissible "
+                  "eps0 (1), the reachable angle and the operating range of b (rad) (section below)", ""),
+    "feasibility": ("", "need, limit and margin of each valve limit, V (section below)", ""),
+    "noise": ("", "the gain from x2 noise to v near s = 0, V s/rad, at the g's (V) named (section below)", ""),
 }
 
 # Units of the sampled-loop table's entries (its section below), checked like VALUE_DOCS.
-SAMPLED_UNITS = {"b": "1/(V s^2)", "ts_b_gamma0": "1", "g_crit": "V", "g_cap": "V", "g_crit_sampled": "V",
+SAMPLED_UNITS = {"b": "1/(V s^2)", "ts_b_gamma0": "1", "g_crit": "V", "g_crit_sustained": "V", "g_cap": "V",
+                 "g_crit_sampled": "V",
                  "ts_max": "s", "eps_v_min": "V rad/s", "eps_w": "V rad/s", "eps_v": "V rad/s"}
+
+
+_NESTED = ("bounds", "sampled_loop", "sensitivity", "plant", "feasibility", "noise")   # tables of their own
 
 
 def value_unit(key: str, regressor: str) -> str:
@@ -106,13 +117,16 @@ def values_dict(ctx: Context) -> dict:
     out["bounds"] = {k: _bound_dict(b) for k, b in sorted(v.bounds.items())}
     out["sampled_loop"] = sampled_loop_values(ctx.params, v).as_dict()
     out["sensitivity"] = sensitivity_values(ctx.params)
+    out["plant"] = plant_values(ctx)
+    out["feasibility"] = feasibility_values(ctx)
+    out["noise"] = noise_values(ctx)
     return out
 
 
 def report_json(ctx: Context, checks: list[Check]) -> str:
-    doc = {"checks": [{"equation": c.equation, "claim": c.claim, "status": c.status, "detail": c.detail,
+    doc = {"checks": [{"id": c.id, "equation": c.equation, "claim": c.claim, "status": c.status, "detail": c.detail,
                        "paper": c.paper, "derived": c.derived, "corrected": c.corrected,
-                       "assumption": c.assumption, "holds_for": c.holds_for} for c in checks],
+                       "assumption": c.assumption, "holds_for": c.holds_for, "remedy": c.remedy} for c in checks],
            "values": values_dict(ctx)}
     return json.dumps(doc, indent=2, ensure_ascii=True) + "\n"
 
@@ -143,19 +157,23 @@ def sampled_loop_section(sl: dict) -> list[str]:
         "", "## Sampled loop (firmware step at ts)", "",
         f"The step runs every $t_s$ = {num(sl['ts'])} s with $v$ held (zero-order hold). Linearized at $s = 0$, "
         "one sample contracts $s$ without a sign flip, for every $\\rho \\in [\\rho_{\\min}, \\bar\\rho]$, iff "
-        "$t_s b(\\gamma_0 + (\\hat{\\mathcal{G}}^Tw)^2/\\varepsilon) \\leq 1$ with $b = \\bar\\rho\\omega_2$; "
+        "$t_s b(\\gamma_0 + (\\hat{\\mathcal{G}}^Tw)^2/\\varepsilon) \\leq 1$ with $b = \\bar\\rho\\omega_2$ for (7); the "
+        "toolkit's $b$ is $\\bar\\rho\\sup\\partial\\dot x_2/\\partial u$ of (1)-(4), which covers both plants; "
         "$\\varepsilon = \\varepsilon_v$ for `robust = \"paper\"`, $\\varepsilon_s = \\varepsilon_v + "
         "\\min(2t_sb(\\hat{\\mathcal{G}}^Tw)^2, \\varepsilon_w)$ for `robust = \"sampled\"` "
         f"(this file: `robust = \"{sl['robust']}\"`, $\\varepsilon_w$ = {num(sl['eps_w'])} {u['eps_w']}). "
         "Numbers in report.json under `sampled_loop`.",
         "", "| key | value | meaning | unit |", "|---|---|---|---|",
-        f"| `b` | {num(sl['b'])} | $\\bar\\rho\\omega_2$, $\\bar\\rho$ = `rho_bar` = {num(sl['rho_bar'])} | {u['b']} |",
+        f"| `b` | {num(sl['b'])} | $\\bar\\rho\\sup\\partial\\dot x_2/\\partial u$ of (1)-(4) over the operating range, "
+        f"$\\bar\\rho$ = `rho_bar` = {num(sl['rho_bar'])} | {u['b']} |",
         f"| `ts_b_gamma0` | {num(sl['ts_b_gamma0'])} | $t_sb\\gamma_0$, the feedback's share of the loop gain | "
         f"{u['ts_b_gamma0']} |",
         f"| `sampled_condition_holds` | {'yes' if sl['sampled_condition_holds'] else 'no'} | $t_sb\\gamma_0 \\leq 1/2$: "
         "the widening alone keeps the condition up to `g_cap` and on to `g_crit_sampled` | |",
         f"| `g_crit` | {num(sl['g_crit'])} | largest $|\\hat{{\\mathcal{{G}}}}^Tw|$ for `robust = \"paper\"` "
         f"($\\varepsilon_v$ = {num(sl['eps_v'])} {u['eps_v']}) | {u['g_crit']} |",
+        f"| `g_crit_sustained` | {num(sl['g_crit_sustained'])} | where the per-sample loop gain k reaches 2 "
+        f"(`robust = \"paper\"`): above it the alternation is sustained | {u['g_crit_sustained']} |",
         f"| `g_cap` | {num(sl['g_cap'])} | where $2t_sb(\\hat{{\\mathcal{{G}}}}^Tw)^2$ reaches $\\varepsilon_w$ | {u['g_cap']} |",
         f"| `g_crit_sampled` | {num(sl['g_crit_sampled'])} | largest $|\\hat{{\\mathcal{{G}}}}^Tw|$ for `robust = \"sampled\"` | "
         f"{u['g_crit_sampled']} |",
@@ -165,8 +183,10 @@ def sampled_loop_section(sl: dict) -> list[str]:
         "|---|---|---|---|",
     ]
     lines += [f"| {r['g_over_g_crit']} | {num(r['g'])} | {num(r['ts_max'])} | {num(r['eps_v_min'])} |" for r in sl["at_g"]]
-    lines += ["", "Theorem 1 with each variant (`bounds`): $\\mu_{2,s} = \\mu_2 + \\kappa\\varepsilon_w$, $\\mu_1$ unchanged.",
-              "", "| regressor | mu2 (paper) | bound (23) (paper) | mu2 (sampled) | bound (23) (sampled) |",
+    lines += ["", "Theorem 1 for the continuous-time law with each width (`bounds`): $\\mu_{2,s} = \\mu_2 + "
+              "\\kappa\\varepsilon_w$ at the cap's worst case, $\\mu_1$ unchanged; not a guarantee of the sampled loop "
+              "(below).",
+              "", "| regressor | mu2 (eps_v) | bound (23) (eps_v) | mu2 (eps_s, cap) | bound (23) (eps_s, cap) |",
               "|---|---|---|---|---|"]
     lines += [f"| {reg} | {num(b['mu2'])} | {num(b['s_bound'])} | {num(b['mu2_sampled'])} | {num(b['s_bound_sampled'])} |"
               for reg, b in sl["bounds"].items()]
@@ -270,15 +290,21 @@ def report_md(ctx: Context, checks: list[Check]) -> str:
         "|---|---|---|---|---|",
     ]
     for key, (sym, meaning, _) in VALUE_DOCS.items():
-        shown = "see report.json" if key in ("bounds", "sampled_loop", "sensitivity") else _fmt(vals[key])
+        shown = "see report.json" if key in _NESTED else _fmt(vals[key])
         lines.append(f"| `{key}` | {_math(sym)} | {shown} | {_cell(meaning)} | {value_unit(key, regressor)} |")
     lines += theorem1_section(vals, checks)
     lines += sampled_loop_section(vals["sampled_loop"])
+    lines += emulation_section(vals["sampled_loop"], vals["noise"], ctx)
+    lines += plant_section(vals["plant"])
+    lines += feasibility_section(vals["feasibility"])
     lines += sensitivity_section(vals["sensitivity"])
-    lines += ["", "## Errata", "", "Claims false as printed.", "",
-              "| eq | printed | corrected | explanation |", "|---|---|---|---|"]
-    lines += [f"| {c.equation} | {_cell(_math(c.paper))} | {_cell(_math(c.corrected))} | {_cell(c.detail)} |"
-              for c in checks if c.status == "erratum"]
+    from .cli import is_reference
+    lines += changes_section(checks, is_reference(ctx.params))
+    lines += ["", "## Errata", "", "Claims false as printed. A remedy is the params setting the corrected form "
+              "recommends (report.json `remedy`), run in the loop by tests/test_remedies.py.", "",
+              "| eq | printed | corrected | remedy | explanation |", "|---|---|---|---|---|"]
+    lines += [f"| {c.equation} | {_cell(_math(c.paper))} | {_cell(_math(c.corrected))} | {_cell(remedy_text(c))} | "
+              f"{_cell(c.detail)} |" for c in checks if c.status == "erratum"]
     lines += ["", "## Looser than derived", "", "True as printed, but not the tight form the derivation gives.", "",
               "| eq | printed | tight (derived) | explanation |", "|---|---|---|---|"]
     lines += [f"| {c.equation} | {_cell(_math(c.paper))} | {_cell(_math(c.derived))} | {_cell(c.detail)} |"
@@ -299,7 +325,7 @@ def report_md(ctx: Context, checks: list[Check]) -> str:
             if current == "Scenario":
                 title = f"Scenario: {ctx.params.scenario.name}"
             lines += [f"### {title}", ""]
-        lines.append(f"- **{c.status}** — {c.claim}")
+        lines.append(f"- **{c.status}** — {c.claim} (`{c.id}`)")
         if c.paper:
             lines.append(f"  - printed: {_math(c.paper)}")
         if c.derived:
@@ -307,15 +333,22 @@ def report_md(ctx: Context, checks: list[Check]) -> str:
         lines.append(f"  - {c.detail}")
         if c.assumption:
             lines.append(f"  - rests on: {c.assumption}" + (f"; holds for: {c.holds_for}" if c.holds_for else ""))
+        if c.remedy is not None:
+            lines.append(f"  - remedy: {remedy_text(c)}")
     lines += ["", "## Units", "", "| parameter | unit |", "|---|---|"]
     lines += [f"| {k} | {_cell(u)} |" for k, u in units(ctx.params)]
     return "\n".join(lines) + "\n"
 
 
-def diff_against_disk(files: dict[Path, str], label=lambda p: p.name) -> list[str]:
-    """Unified diff of each rendered text against the file on disk (a missing file diffs as empty)."""
+def diff_against_disk(files: dict[Path, str | bytes], label=lambda p: p.name) -> list[str]:
+    """Unified diff of each rendered text against the file on disk (a missing file diffs as empty); a
+    file given as bytes (a figure) is compared byte for byte and reported in one line."""
     lines: list[str] = []
     for path, text in files.items():
+        if isinstance(text, bytes):
+            if not path.exists() or path.read_bytes() != text:
+                lines.append(f"Binary files committed/{label(path)} and regenerated/{label(path)} differ\n")
+            continue
         old = path.read_text(encoding="utf-8") if path.exists() else ""
         if old != text:
             lines += difflib.unified_diff(old.splitlines(keepends=True), text.splitlines(keepends=True),

@@ -3,8 +3,10 @@ under zero-order hold, the condition under which one sample contracts s without 
 the sampled-safe width eps_s of the robust term (20), with Lemma 1 and Theorem 1 re-derived for it.
 
 Definitions shared by every target (derivation, C, simulation):
-- b = rho_bar * omega2, rho_bar = max(1, rho_inf, rho_inf + rho_amp): an upper bound of the input
-  gain rho*omega2 of (7) (omega2 the derived (5));
+- b = rho_bar * sup d(x2')/du, rho_bar = max(1, rho_inf, rho_inf + rho_amp): an upper bound of the
+  input gain of (7) (rho omega2, omega2 the derived (5)) and of (1)-(4) (rho (omega2 + 2 r c0 c_u c1
+  delta^2/J), delta = r theta/l0) over the file's operating range |theta| <= theta_op
+  (derivation.input_gain);
 - K = gamma0 + g^2/eps, g = G_hat^T w: the slope of -v in s at s = 0 of (18) with (20) of width eps,
   with v_a and G_hat^T w frozen over a sample (the largest slope: sech^2 <= 1);
 - robust = "sampled": (20) with eps_s = eps_v + min(2 ts b g^2, eps_w).
@@ -185,6 +187,13 @@ def _solve_boundary(x: sp.Symbol, width: sp.Expr = S.eps_v) -> sp.Expr:
 
 
 @lru_cache(maxsize=None)
+def g_crit_sustained(width: sp.Expr = S.eps_v) -> sp.Expr:
+    """The |G_hat^T w| at which the per-sample loop gain reaches k = 2 (sustained alternation of the
+    frozen scalar map s+ = (1 - k) s): sqrt(width (2/(ts b) - gamma0))."""
+    return _root(sp.Eq(sample_condition_lhs(width), 2), G_W)
+
+
+@lru_cache(maxsize=None)
 def ts_max() -> sp.Expr:
     """Largest ts for a bound g on |G_hat^T w|: 1/(b (gamma0 + g^2/eps_v))."""
     return _solve_boundary(TS)
@@ -240,11 +249,26 @@ def eq30_bound_sampled() -> sp.Expr:
 
 
 def theorem1_sampled(values: ScenarioValues, params: Params, regressor: str) -> tuple[float, float]:
-    """Eq (31)'s mu2 and the bound (23) sqrt(2 eta mu2_s/mu1) for robust = "sampled" (mu1 unchanged)."""
+    """Eq (31)'s mu2 and the bound (23) sqrt(2 eta mu2_s/mu1) for the continuous-time law with width
+    eps_s, at the cap's worst case lim sup(eps_s - eps_v) = eps_w (mu1 unchanged)."""
+    return theorem1_sampled_tight(values, params, regressor, params.controller.eps_w)
+
+
+def theorem1_sampled_tight(values: ScenarioValues, params: Params, regressor: str, widening: float) -> tuple[float, float]:
+    """The tight form for the continuous-time law with width eps_s: V2' <= -mu1 V2 + mu2 + kappa (eps_s - eps_v)
+    gives lim sup V2 <= (mu2 + kappa L)/mu1, L = lim sup(eps_s - eps_v) = ``widening`` (V rad/s, taken
+    along a run, or eps_w as the worst case); returns (mu2 + kappa L, sqrt(2 eta (mu2 + kappa L)/mu1))."""
     b = values.bounds[regressor]
-    gains = dataclasses.replace(params.gains, eps_v=params.gains.eps_v + params.controller.eps_w)
+    gains = dataclasses.replace(params.gains, eps_v=params.gains.eps_v + widening)
     mu1, mu2 = (float(m) for m in theorem1_mu(values.eta, gains, b.p, b.G, float(lemma1_kappa())))
     return mu2, math.sqrt(2 * values.eta * mu2 / mu1)
+
+
+def comparison_tail() -> sp.Expr:
+    """The comparison lemma's weight of an offset held from T on: int_T^t e^(-mu1 (t - tau)) dtau as
+    t -> oo (SymPy): 1/mu1, so lim sup V2 <= (mu2 + kappa lim sup(eps_s - eps_v))/mu1."""
+    tau, t, T, mu1 = sp.symbols("tau t T mu_1", positive=True)
+    return sp.limit(sp.integrate(sp.exp(-mu1 * (t - tau)), (tau, T, t)), t, sp.oo)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -252,10 +276,14 @@ def theorem1_sampled(values: ScenarioValues, params: Params, regressor: str) -> 
 
 def input_gain_bound(params: Params, omega2: float) -> tuple[float, float]:
     """(rho_bar, b): rho_bar = max(1, rho_inf, rho_inf + rho_amp) bounds the file's rho(t) and the
-    campaign's profiles (<= 1); b = rho_bar omega2."""
-    f = params.fault
-    rho_bar = max(1.0, f.rho_inf, f.rho_inf + f.rho_amp)
-    return rho_bar, rho_bar * omega2
+    campaign's profiles (<= 1); b = rho_bar sup d(x2')/du, the nonlinear (1)-(4)'s input gain
+    omega2 + 2 r c0 c_u c1 delta^2/J over the operating range |theta| <= theta_op
+    (derivation.input_gain). omega2 is (5)'s, the gain at theta = 0."""
+    from .input_gain import gain_coefficients, operating_range, rho_bar
+    k = gain_coefficients(params)[1]
+    ph = params.physical
+    delta = ph.r * operating_range(params).theta_op / ph.l0
+    return rho_bar(params), rho_bar(params) * (omega2 + max(k, 0.0) * delta**2)
 
 
 def _num(expr: sp.Expr, **values: float) -> float:
@@ -313,6 +341,7 @@ class SampledLoop:
     ts_b_gamma0: float
     sampled_condition_holds: bool            # ts b gamma0 <= 1/2
     g_crit: float | None
+    g_crit_sustained: float | None           # |G_hat^T w| at k = 2 (robust = "paper"): sustained alternation above
     g_cap: float
     g_crit_sampled: float | None
     at_g: tuple[dict, ...]                   # g = g_crit * G_FACTORS: ts_max, eps_v_min
@@ -362,5 +391,8 @@ def sampled_loop_values(params: Params, values: ScenarioValues) -> SampledLoop:
     for reg, bd in sorted(values.bounds.items()):
         mu2_s, sb_s = theorem1_sampled(values, params, reg)
         bounds[reg] = {"mu2": bd.mu2, "s_bound": bd.s_bound, "mu2_sampled": mu2_s, "s_bound_sampled": sb_s}
-    return SampledLoop(rho_bar, b, ts, g.gamma0, g.eps_v, c.eps_w, c.robust, tbg, tbg <= 0.5, gc,
+    gc2 = _num(g_crit_sustained(), ts=ts, b=b, gamma0=g.gamma0, eps_v=g.eps_v) if tbg <= 2 else None
+    if gc2 is None:
+        reasons["g_crit_sustained"] = f"ts b gamma0 = {tbg:.6g} > 2: the feedback alone sustains the alternation"
+    return SampledLoop(rho_bar, b, ts, g.gamma0, g.eps_v, c.eps_w, c.robust, tbg, tbg <= 0.5, gc, gc2,
                        _num(g_cap(), ts=ts, b=b, eps_w=c.eps_w), gcs, tuple(rows), bounds, reasons)

@@ -59,14 +59,23 @@ def _linearization():
 
 @functools.lru_cache(maxsize=16)
 def eps0_interval(params: Params, theta_abs: float) -> sp.Set:
-    """eps0 in [0, 1) for which both ratios of (4) stay in [0, 1) at theta = +/-theta_abs and omega2 > 0."""
+    """eps0 in [0, 1) for which both ratios of (4) stay in [0, 1) ([0, eps_max] when the file gives an
+    eps_max < 1) at theta = +/-theta_abs and omega2 > 0."""
     sub = {k: v for k, v in physical_subs(params).items() if k is not S.eps0}
-    conds = [c for th in (theta_abs, -theta_abs) for e in eq4_contraction_ratios(th) for c in (e >= 0, e < 1)]
+    eps_max = params.physical.eps_max
+    upper = (lambda e: e < 1) if eps_max >= 1 else (lambda e: e <= eps_max)
+    conds = [c for th in (theta_abs, -theta_abs) for e in eq4_contraction_ratios(th) for c in (e >= 0, upper(e))]
     conds.append(_linearization().omega2 > 0)
     out = sp.Interval.Ropen(0, 1)
     for c in conds:
         out = out & sp.solveset(c.subs(sub), S.eps0, sp.Interval.Ropen(0, 1))
     return out
+
+
+def ratio_range_text(params: Params) -> str:
+    """The contraction ratios' range as the checks state it: [0, 1), or [0, eps_max] for a file's eps_max < 1."""
+    e = params.physical.eps_max
+    return "[0, 1)" if e >= 1 else f"[0, {e:.6g}]"
 
 
 def admissible_eps0(params: Params) -> sp.Set:
@@ -100,8 +109,9 @@ def disturbance_along_reference(params: Params, reading: str, n: int = 20_001):
     t = np.linspace(0.0, 2.0 / max(ref.omega_over_pi, 1e-12), n)
     xd, xd_dot = ref.amplitude * np.cos(ref.omega * t), -ref.amplitude * ref.omega * np.sin(ref.omega * t)
     d_v = section5_disturbance(dist.a_sin, dist.a_sgn)
-    if reading == "d_s":
-        d_s = d_v
+    if reading == "d_s":                  # the plant's d_s: the friction added unless the file lumps it
+        from .plant import plant_d_s
+        d_s = plant_d_s(params, d_v)
     else:
         form = _linearization().d_s if reading == "d, derived (5)" else eq5_printed()["d_s"]
         d_s = form.subs({S.d: d_v, S.theta_dot: S.x2}).subs(physical_subs(params))
@@ -118,7 +128,8 @@ def u_ff_max_function(params: Params, reading: str = "d_s"):
 
     def f(eps0):
         e = np.atleast_1d(np.asarray(eps0, dtype=float))[:, None]
-        return np.max(np.abs(rest - om1(e) * xd), axis=1) / np.ravel(om2(e) + 0.0 * e)
+        w1 = np.broadcast_to(om1(e), e.shape)          # a constant omega1 (c1 = 0) lambdifies to a scalar
+        return np.max(np.abs(rest - w1 * xd), axis=1) / np.ravel(om2(e) + 0.0 * e)
     return f
 
 
@@ -261,7 +272,7 @@ def _reading_text(params: Params) -> str:
     return "cm (J in kg cm^2)" if params.scenario.length_unit == "cm" else "SI"
 
 
-def valve_note(params: Params, u_max: float) -> tuple[str | None, dict]:
+def valve_note(params: Params, u_max: float, name: str = "u_max") -> tuple[str | None, dict]:
     """The verdict of 'the feedforward fits |u| <= u_max along the reference' over eps0 (and, for the
     paper's file, over the readings of d_v and of the units): (status, assumption and holds_for).
 
@@ -273,8 +284,8 @@ def valve_note(params: Params, u_max: float) -> tuple[str | None, dict]:
     adm = fmt_set(admissible_eps0(params))
     tag = "not printed" if paper else "set by this file"
     assumption = f"eps0 = {params.physical.eps0:.6g} ({tag})"
-    text = (f"max |u_ff| <= u_max = {u_max:.4g} V for eps0 in {fmt_set(vr.fits, 'none')}, > u_max for "
-            f"{fmt_set(vr.fails, 'none')} (of the admissible {adm}: both ratios in [0, 1) along the reference)")
+    text = (f"max |u_ff| <= {name} = {u_max:.4g} V for eps0 in {fmt_set(vr.fits, 'none')}, > {name} for "
+            f"{fmt_set(vr.fails, 'none')} (of the admissible {adm}: both ratios in {ratio_range_text(params)} along the reference)")
     if not paper:
         return None, dict(assumption=assumption, holds_for=text)
     assumption += f", d_v read as the d_s of (7), units reading {_reading_text(params)}"

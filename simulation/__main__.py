@@ -28,7 +28,8 @@ from .continuous import run_continuous
 from .figures import section5_figures
 from .metrics import BAND_FRACTION, default_band, rate_label, single_vs_double, summarize
 from .sil import run_sil
-from .sweep import rate_sweep, sweep_markdown, variants_figure
+from .sweep import rate_sweep, sweep_markdown, variants_figure, with_variant
+from .sampled_condition import condition_markdown, condition_summary
 
 ROOT = Path(__file__).resolve().parent.parent
 TOOL = "python -m simulation"
@@ -166,6 +167,8 @@ def markdown(summary: dict) -> str:
     chattered = bool(next(r for r in rows if f"{r['plant']} plant, {r['regressor']} regressor"
                           == summary["figures_variant"])["sampled"]["chattering"]["alternations"])
     lines += ["", _single_sentence(summary, chattered), "", _chattering_sentence(rows), "", _valve_sentence(rows)]
+    if summary.get("sampled_condition"):      # both predicted windows beside the observed one, the widened bound
+        lines += [""] + condition_markdown(summary["sampled_condition"], summary["figures_variant"])
     if summary.get("rate_sweep"):
         lines += [""] + sweep_markdown(summary["rate_sweep"])
     if summary["non_finite"]:
@@ -255,6 +258,10 @@ def _main(argv: list[str] | None = None) -> int:
     sweep_runs = {}
     if not args.no_sweep:
         summary["rate_sweep"], sweep_runs = rate_sweep(params, horizon, args.substeps, cache=cache)
+    summary["sampled_condition"] = condition_summary(      # along the figures' run; widened bound along eps_s's
+        params, samp, next(r for r in summary["runs"] if r["plant"] == "linear" and r["regressor"]
+                           == params.controller.regressor)["sampled"]["chattering"],
+        sweep_runs.get("sampled"), with_variant(params, "sampled") if "sampled" in sweep_runs else None)
     # one all-or-nothing set: figures/, summary.json and summary.md (derivation.publish)
     with publishing(out, ["figures"], TOOL, files=["summary.json", "summary.md"]) as stage:
         tmp = stage["figures"]

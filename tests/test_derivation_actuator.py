@@ -22,19 +22,82 @@ def _actuator_checks(path):
     return params, ctx, [c for c in out.checks if c.equation == "Actuator"]
 
 
+def _by_id(checks):
+    return {c.id: c for c in checks}
+
+
 def test_paper_is_infeasible_within_its_valves():
-    """Section 5 needs |u| up to 0.61 V against u_max = 0.5 V (eps0 = 0.2), and starts far outside."""
+    """Section 5 needs |u| up to 0.61 V: within the valves' reach of 1 V (u_l_max = 2 V, assumed), beyond their
+    linear range u_max = 0.5 V (eps0 = 0.2), far beyond what the clamp on v could give under the worst fault
+    (1.84 V), and it starts far outside."""
     params, ctx, checks = _actuator_checks(PAPER)
     assert u_max_value(params) == pytest.approx(0.5)
     f = feasibility(params, ctx.values.omega1, ctx.values.omega2, start_command(params, ctx.values.phi)[2])
     assert f.u_ff_max == pytest.approx(0.61, abs=0.005) and not f.tracking_ok and not f.start_ok
-    status = {c.claim.split(":")[0]: c.status for c in checks}
-    # tracking: 0.605 V > 0.5 V at the assumed eps0 = 0.2, but it fits from eps0 = 0.662 on (not printed): undecided
-    assert [c.status for c in checks] == ["verified", "assumption", "erratum", "verified", "verified", "verified"], status
-    assert "0.605" in checks[1].detail and "eps0 = 0.2" in checks[1].detail and not checks[1].corrected
-    assert "[0.6623, 0.8)" in checks[1].holds_for and "SI, d_v as d_s" in checks[1].holds_for
-    assert "for every u_l_max >= 1 V" in checks[1].detail
-    assert "every phi in [-0.5, 0.5]" in checks[2].holds_for
+    assert f.reach == pytest.approx(1.0) and f.reach_ok and f.clamp_need == pytest.approx(1.84, abs=0.005)
+    assert f.clamp_need == pytest.approx((f.u_ff_max + 0.5) / 0.6) and not f.clamp_ok
+    assert f.margins["reach"] == pytest.approx(1.0 - f.u_ff_max) and f.margins["clamp"] < 0
+    by = _by_id(checks)
+    status = {i: c.status for i, c in by.items()}
+    # linear range: 0.605 V > 0.5 V at the assumed eps0 = 0.2, but it fits from eps0 = 0.662 on (not printed): undecided
+    assert status == {"actuator_admissible_command:0": "verified", "actuator_feasibility:0": "assumption",
+                      "actuator_feasibility:1": "erratum", "actuator_feasibility:2": "assumption",
+                      "actuator_feasibility:3": "erratum", "actuator_anti_windup:0": "verified",
+                      "actuator_anti_windup:1": "verified", "actuator_anti_windup:2": "verified",
+                      "actuator_anti_windup:3": "verified"}, status
+    lin, start, clamp = by["actuator_feasibility:0"], by["actuator_feasibility:1"], by["actuator_feasibility:3"]
+    assert "0.605" in lin.detail and "eps0 = 0.2" in lin.detail and not lin.corrected and lin.remedy is None
+    assert "[0.6623, 0.8)" in lin.holds_for and "SI, d_v as d_s" in lin.holds_for
+    assert "for every u_l_max >= 1 V" in lin.detail
+    assert "every phi in [-0.5, 0.5]" in start.holds_for
+    # the start's corrected form is no longer the clamp (it diverges): start on the reference
+    assert "saturate" not in start.corrected and start.remedy == {"initial": {"x1": 1.0, "x2": 0.0}}
+    # the clamp: infeasible, stating why; its remedy is to do without it (the file already does)
+    assert "1.842 V against u_max = 0.5 V" in clamp.detail and "cannot reach it" in clamp.detail
+    assert "rho_min u_max - max |phi| = -0.2 V" in clamp.detail
+    assert clamp.remedy == {"actuator": {"saturate": False}}
+
+
+def test_reach_negative_control(tmp_path):
+    """The joint's reference is well within its valves' reach; ten times faster, it needs more than the
+    valves can apply: the reach check says plainly that it cannot be tracked, and recommends no setting."""
+    _, _, checks = _actuator_checks(JOINT)
+    assert _by_id(checks)["actuator_feasibility:2"].status == "verified"
+    f = tmp_path / "fast.toml"
+    f.write_text(JOINT.read_text().replace("omega_over_pi = 0.25", "omega_over_pi = 10.0"))
+    _, _, checks = _actuator_checks(f)
+    reach = _by_id(checks)["actuator_feasibility:2"]
+    assert reach.status == "erratum" and "cannot be tracked within its valves" in reach.detail
+    assert reach.remedy is None and "necessary, not sufficient" in reach.corrected
+
+
+def test_clamp_negative_control(tmp_path):
+    """The joint's clamp covers its faults; with rho_min = 0.2 and |phi| <= 1 V it cannot, and the remedy is
+    saturate = false (its valves' reach covers the reference)."""
+    _, _, checks = _actuator_checks(JOINT)
+    assert _by_id(checks)["actuator_feasibility:3"].status == "verified"
+    f = tmp_path / "weak.toml"
+    text = JOINT.read_text().replace("rho_min  = 0.75", "rho_min  = 0.2")
+    f.write_text(text.replace("phi_min  = -0.3", "phi_min  = -1.0").replace("phi_max  = 0.3 ", "phi_max  = 1.0 "))
+    _, _, checks = _actuator_checks(f)
+    clamp = _by_id(checks)["actuator_feasibility:3"]
+    assert clamp.status == "erratum" and clamp.remedy == {"actuator": {"saturate": False}}
+
+
+def test_clamp_voids_the_proof_negative_control(tmp_path):
+    """saturate = false keeps the proof's cancellations (verified); with the clamp the loop rests on a heuristic
+    (assumption), and the SymPy difference of V2' is s p~^T phi + |s| G~^T w + (rho omega2/eta) s (sat v - v)."""
+    import sympy as sp
+    from derivation.checks_actuator import saturated_v2_dot_excess
+    _, _, checks = _actuator_checks(PAPER)
+    assert _by_id(checks)["actuator_anti_windup:3"].status == "verified"
+    f = tmp_path / "clamp.toml"
+    f.write_text(mutate_params("actuator", "saturate", "true"))
+    _, _, checks = _actuator_checks(f)
+    c = _by_id(checks)["actuator_anti_windup:3"]
+    assert c.status == "assumption" and "no closed-loop stability guarantee" in c.detail and c.remedy is None
+    derived, noted = saturated_v2_dot_excess()
+    assert sp.simplify(derived - noted) == 0 and sp.simplify(derived + noted) != 0     # the sign matters
 
 
 def test_valve_threshold_per_reading(paper_params):
@@ -54,9 +117,12 @@ def test_valve_threshold_per_reading(paper_params):
 def test_joint_is_feasible():
     params, ctx, checks = _actuator_checks(JOINT)
     assert u_max_value(params) == pytest.approx(5.0)
-    assert all(c.status == "verified" for c in checks), [(c.claim, c.detail) for c in checks]
+    # every limit fits; the clamp (saturate = true) leaves the loop on a heuristic: an assumption, not a finding
+    assert all(c.status == "verified" for c in checks if c.id != "actuator_anti_windup:3"), \
+        [(c.claim, c.detail) for c in checks]
+    assert _by_id(checks)["actuator_anti_windup:3"].status == "assumption"
     # another file's eps0 is its own: the range is reported, the verdict stays the file's
-    assert "eps0 = 0.1 (set by this file)" == checks[1].assumption and "[0.04167, 0.3198]" in checks[1].holds_for
+    assert "eps0 = 0.1 (set by this file)" == checks[1].assumption and "[0.04167, 0.3196]" in checks[1].holds_for  # friction in d_s: b_v/J x2
 
 
 def test_u_max_follows_an_asymmetric_range(tmp_path):
@@ -75,4 +141,6 @@ def test_decay_per_saturated_sample(tmp_path):
     assert decay_factors(load_params(f))["p_hat"] == pytest.approx(math.exp(-10 * 0.001))
     f.write_text(mutate_params("simulation", "ts", "0.2"))      # h gamma ts = 2: Euler's decay is negative
     _, _, checks = _actuator_checks(f)
-    assert checks[-1].status == "erratum" and "h gamma ts < 1" in checks[-1].detail
+    decay = _by_id(checks)["actuator_anti_windup:2"]
+    assert decay.status == "erratum" and "h gamma ts < 1" in decay.detail
+    assert decay.remedy["simulation"]["ts"] < 0.1          # the safe ts, also 1/(2 h gamma) = 0.05 and below

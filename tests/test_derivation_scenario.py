@@ -100,9 +100,10 @@ def test_realizable_sentence_only_on_failure(tmp_path):
 
 def test_paper_keeps_its_printed_errata(own):
     ctx, checks = own
-    # the paper's 66 printed claims, 6 valve-limit checks and 15 of the sampled loop (issue 11)
-    assert len(checks) == 87
-    assert sum(c.equation == "Actuator" for c in checks) == 6
+    # the paper's 66 printed claims, 9 valve-limit checks (the valves' reach, the clamp over the fault range and
+    # what the clamp does to the proof added) and 15 of the sampled loop (issue 11)
+    assert len(checks) == 90
+    assert sum(c.equation == "Actuator" for c in checks) == 9
     s5 = {c.claim: c for c in checks if c.equation == "Section 5"}
     assert len(s5) == 16 and not any(c.equation == "Scenario" for c in checks)   # two x2d checks share a claim
     assert s5["x_{2,d}(0) = -0.4 pi sin(0.4 pi t)"].corrected == r"x_{2,d}(t) = -0.4\pi\sin(0.4\pi t)"

@@ -46,9 +46,13 @@ def _params_with(tmp_path, section, key, literal):
 def test_closed_loop_agrees_with_simulation(paper_params, run):
     """The derivation's plain-Python run against the simulation package's CasADi RK4 over the 2 s that
     hold the stiff transient: with h = 1e-5 they agree to 2e-6 rad (make simulate's h = ts/10 = 1e-4
-    is itself 6e-5 rad off there, so the finer step is the reference)."""
+    is itself 6e-5 rad off there, so the finer step is the reference). The derivation's run is the paper's
+    model (7), whose input is unlimited: the simulation's loop with its valve limits far away."""
+    import dataclasses
     from simulation.continuous import run_continuous
-    ref = run_continuous(paper_params, horizon=2.0, h=1e-5)
+    wide = dataclasses.replace(paper_params, actuator=dataclasses.replace(paper_params.actuator, u_l_min=-1e6,
+                                                                          u_l_max=1e6))
+    ref = run_continuous(wide, horizon=2.0, h=1e-5)
     t = ref["t"][::10_000]
     x1d = paper_params.reference.amplitude * np.cos(paper_params.reference.omega * t)
     assert np.max(np.abs(np.interp(t, run.t, run.e1) - (ref["x1"][::10_000] - x1d))) < 2e-6

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 
 import pytest
 
@@ -25,20 +26,24 @@ def two_runs(tmp_path_factory):
     return outs
 
 
+OUTPUTS = ("report.md", "report.json", "noise_gain.png", "noise_gain.svg")
+
+
 def test_deterministic(two_runs):
     a, b = two_runs
-    for name in ("report.md", "report.json"):
+    assert sorted(p.name for p in a.iterdir()) == sorted(OUTPUTS)
+    for name in OUTPUTS:
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
 
 
 def test_committed_report_is_current(two_runs):
-    for name in ("report.md", "report.json"):
+    for name in OUTPUTS:
         assert (COMMITTED / name).read_bytes() == (two_runs[0] / name).read_bytes(), (
             f"generated/derivation/{name} is stale: run `make verify` and commit")
 
 
 STATUSES = ("verified", "looser", "erratum", "assumption")
-TEXT = ("equation", "claim", "status", "detail", "paper", "derived", "corrected", "assumption", "holds_for")
+TEXT = ("id", "equation", "claim", "status", "detail", "paper", "derived", "corrected", "assumption", "holds_for")
 
 
 def test_schema_and_coverage(two_runs):
@@ -46,10 +51,15 @@ def test_schema_and_coverage(two_runs):
     assert CODE == STATUSES
     doc = json.loads((two_runs[0] / "report.json").read_text())
     assert set(doc) == {"checks", "values"}
+    ids = [c["id"] for c in doc["checks"]]
+    assert len(set(ids)) == len(ids)
     for c in doc["checks"]:
-        assert set(c) == set(TEXT)
+        assert set(c) == set(TEXT) | {"remedy"}
         assert c["status"] in STATUSES
         assert all(isinstance(c[k], str) for k in TEXT)
+        assert c["remedy"] is None or (isinstance(c["remedy"], dict) and c["corrected"]), c   # a remedy implements
+        for section, keys in (c["remedy"] or {}).items():                                   # a corrected form
+            assert isinstance(section, str) and isinstance(keys, dict) and keys, c
         assert c["claim"] and c["detail"]
         if c["status"] == "erratum":
             assert c["corrected"], c
@@ -178,3 +188,36 @@ def test_failed_check_writes_nothing(tmp_path, monkeypatch):
     out = tmp_path / "out"
     assert cli.main(["--quiet", "--out", str(out)]) == 1
     assert not out.exists()
+
+
+def test_status_changes_table(two_runs):
+    """The table lists exactly the checks whose status differs from the committed record of the previous report
+    (derivation/previous_statuses.json; new and removed checks differ from absent), each with its reason."""
+    from derivation.status_changes import REASONS, load_record
+    md = (two_runs[0] / "report.md").read_text()
+    doc = json.loads((two_runs[0] / "report.json").read_text())
+    before = {r["id"]: r["status"] for r in load_record()["checks"]}
+    now = {c["id"]: c["status"] for c in doc["checks"]}
+    differ = {i for i in before.keys() | now.keys() if before.get(i) != now.get(i)}
+    rows = _table(md, "Status changes since the previous report")
+    split = lambda row: [x.strip() for x in re.split(r"(?<!\\)\|", row.strip().strip("|"))]  # noqa: E731  (\| is a cell's |)
+    listed = {split(row)[0].strip("`") for row in rows}
+    assert listed == differ and len(rows) == len(differ)
+    for row in rows:
+        cells = split(row)
+        i = cells[0].strip("`")
+        assert cells[3] == (before.get(i) or "—") and cells[4] == (now.get(i) or "—")
+        assert REASONS.get(i) and cells[-1], i                         # every change says why
+
+
+def test_status_changes_negative_control():
+    """A record whose status of one check differs makes that check (and only it, among the common ones) a row."""
+    from derivation.checks import Check
+    from derivation.status_changes import changes
+    a = Check("1", "a claim", "verified", "why", id="f:0")
+    b = Check("2", "another", "erratum", "why", corrected="x", id="g:0")
+    record = {"checks": [{"id": "f:0", "equation": "1", "claim": "a claim", "status": "verified"},
+                         {"id": "g:0", "equation": "2", "claim": "another", "status": "verified"},
+                         {"id": "h:0", "equation": "3", "claim": "gone", "status": "looser"}]}
+    rows = changes([a, b], record)
+    assert [(r["id"], r["before"], r["now"]) for r in rows] == [("g:0", "verified", "erratum"), ("h:0", "looser", None)]

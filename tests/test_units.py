@@ -180,10 +180,22 @@ def test_sampled_table_units():
     assert same(dim(sampled.sample_condition_lhs(), table), 1) and same(u["ts_b_gamma0"], dim(sampled.TS * S.gamma0 * sampled.B_GAIN))
     assert same(u["b"], dim(S.rho * S.omega2))
     for key, fn in (("g_crit", sampled.g_crit), ("g_cap", sampled.g_cap), ("ts_max", sampled.ts_max),
-                    ("eps_v_min", sampled.eps_v_min)):
+                    ("eps_v_min", sampled.eps_v_min), ("g_crit_sustained", sampled.g_crit_sustained)):
         assert same(dim(fn(), table), u[key]), key
     for branch in sampled.g_crit_sampled():
         assert same(dim(branch, table), u["g_crit_sampled"])
+
+
+def test_noise_gain_unit():
+    """The x2-noise gain dv/dx2 near s = 0 is in V s/rad, as report.json's values["noise"] says: gamma0's unit,
+    and the widths' terms g^2/eps_v and 1/(2 ts b) have it too."""
+    from derivation.noise import noise_gain_at_s0
+    assert "V s/rad" in report.VALUE_DOCS["noise"][1]
+    want = dim(S.v / S.x2)
+    for term in (S.gamma0, sampled.G_W**2 / S.eps_v, 1 / (2 * sampled.TS * sampled.B_GAIN)):
+        assert same(dim(term), want), term
+    assert same(want, unit("V s/rad"))
+    assert noise_gain_at_s0("paper", "paper")[1].has(S.gamma0)
 
 
 def test_parameter_units_table(paper_params):
