@@ -55,8 +55,9 @@ def _step_inputs(names=None, constants=()) -> tuple[list[ca.SX], dict[sp.Symbol,
 def constant_values(params: Params, robust: str | None = None, saturate: bool | None = None) -> list[float]:
     """Values of the variant's compile-time constants (layout.step_constants order) for a params file.
 
-    b = rho_bar*omega2 with rho_bar = max(1, rho_inf, rho_inf + rho_amp) (the file's rho(t) and the
-    campaign's profiles stay below it); eps_w from [controller]; u_max = min(u0 - u_l_min,
+    b = rho_bar * sup d(x2')/du over the operating angles (derivation.sampled.input_gain_bound), with
+    rho_bar = max(1, rho_inf, rho_inf + rho_amp) (the file's rho(t) and the campaign's profiles stay
+    below it); eps_w from [controller]; u_max = min(u0 - u_l_min,
     u_l_max - u0)/c_u, the largest |u| with both valve voltages u0 +- c_u u inside [u_l_min, u_l_max].
     """
     c, a = params.controller, params.actuator

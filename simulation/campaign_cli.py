@@ -4,7 +4,8 @@ Everything an operator can get wrong is found before a cluster starts or a file 
 out of range, a malformed --scheduler, an --out that cannot be written or holds other files than a
 campaign's, a request whose memory would exceed the machine (the estimate is in the message). Then
 the run publishes all-or-nothing (derivation.publish): the result CSVs stream into a staging folder
-as batches arrive, the summary and figures follow, and only a complete set replaces the old one.
+as batches arrive, the summary (with the failure attribution) and figures follow, and only a complete
+set replaces the old one.
 """
 from __future__ import annotations
 
@@ -21,20 +22,23 @@ from pathlib import Path
 
 from derivation import cli
 from derivation.params import DEFAULT_PARAMS, SAMPLES_MAX, SCENARIOS_MAX
+from derivation.plant import contraction_range, valve_range
 
 from . import campaign_memory as memory
 from .campaign_cluster import ClusterError, session
+from .campaign_attribution import factors as attribution_factors
 from .campaign_io import checkpoint, plots
 from .campaign_kernel import ParamsBlob, setup, share, v_limit
 from .campaign_run import default_batch, run_variant, trajectories, warm
-from .campaign_summary import ROBUST, summary_md
+from .campaign_summary import BOUND_NOTE, DEFINITIONS, ROBUST, summary_md
 from .metrics import JUMP
 
 ROOT = Path(__file__).resolve().parent.parent
 TOOL = "python -m simulation.campaign"
 WORKERS_MAX = 64
 EXIT_CLUSTER = 3
-OURS = re.compile(r"results_[a-z_]+\.csv|summary\.json|summary\.md|hist_final_error\.png|worst_trajectories\.png|src")
+OURS = re.compile(r"results_[a-z_]+\.csv|summary\.json|summary\.md|hist_final_error\.png|worst_trajectories\.png"
+                  r"|attribution\.(?:png|svg)|src")
 SCHEDULER = re.compile(r"(?:tcp://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9.-]*[A-Za-z0-9])?):([0-9]{1,5})")
 EPILOG = ("exit status: 0 done (diverging scenarios and scenarios outside the bound are findings in the results); "
           "1 failure; 2 bad params file or option, or a request larger than this machine's memory (nothing "
@@ -191,6 +195,7 @@ def _run(args, params, blob, out: Path, n: int, batch: int, regs: list, robs: li
     where = args.scheduler or "the local cluster"
     name = (lambda reg, rob: f"results_{reg}_{rob}.csv") if len(robs) > 1 else (lambda reg, rob: f"results_{reg}.csv")
     rows, figdata = {}, {}
+    fs = attribution_factors(params)
     with publishing(out.parent, [out.name], TOOL) as stage, session(args.scheduler, args.workers,
                                                                      args.timeout) as client:
         folder = stage[out.name]
@@ -202,19 +207,22 @@ def _run(args, params, blob, out: Path, n: int, batch: int, regs: list, robs: li
             warm(client, key, reg, rob, where, args.timeout)
             t0 = time.perf_counter()
             tally = run_variant(client, key, n, reg, rob, batch, folder / name(reg, rob), not args.quiet, where,
-                                args.timeout)
+                                args.timeout, factors=fs)
             rows[reg, rob] = tally.row(time.perf_counter() - t0)
             figdata[reg, rob] = tally.figure_data()
             tally.release()
         rows = [rows[reg, rob] for reg in regs for rob in robs]
         figdata = {(reg, rob): figdata[reg, rob] for reg in regs for rob in robs}
         figs = {} if args.no_plots else plots(figdata, trajectories(client, key, n, figdata),
-                                              params.scenario.name)
+                                              params.scenario.name, rows)
         v_max = v_limit(params)
-        md = summary_md(rows, params.scenario.name, v_max)
+        valves, eps = valve_range(params), contraction_range(params)
+        md = summary_md(rows, params.scenario.name, v_max, valves, eps[1])
         summary = {"params": Path(params.path).name, "scenario": params.scenario.name, "jump_v": JUMP,
-                   "v_max": v_max if math.isfinite(v_max) else None, "rows": rows, "figures": list(figs),
-                   "horizon": params.campaign.horizon, "batch": batch, "peak_rss_mib": _peak_rss(client)}
+                   "v_max": v_max if math.isfinite(v_max) else None, "valve_range_v": list(valves),
+                   "contraction_range": list(eps), "bound": BOUND_NOTE, "definitions": DEFINITIONS, "rows": rows,
+                   "figures": list(figs), "horizon": params.campaign.horizon, "batch": batch,
+                   "peak_rss_mib": _peak_rss(client)}
         for fname, data in figs.items():
             (folder / fname).write_bytes(data)
         (folder / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")

@@ -10,6 +10,9 @@ once (one byte per scenario); everything after them is one 64-bit draw per doubl
 scenarios [lo, hi) are drawn directly by advancing a copy of the generator to their place
 (``draw_slice``). A campaign of any size thus draws each batch when it is submitted, and
 ``draw(params, n)`` (the whole set at once) gives the same numbers bit for bit.
+
+``DRAWN`` names the scalar draws as the results and the failure attribution see them, with their
+units and the profile each one takes effect in (``drawn_columns``: NaN where it does not).
 """
 from __future__ import annotations
 
@@ -19,6 +22,46 @@ import math
 import numpy as np
 
 from derivation.params import PHI_PROFILES, RHO_PROFILES
+
+
+@dataclasses.dataclass(frozen=True)
+class Drawn:
+    """One scalar draw as the results name it: its draw (in _vectors), its unit, and the profile it
+    takes effect in (("rho"|"phi", kind), None: every scenario). The results hold NaN where the
+    scenario's profile does not use it (the value is drawn anyway: the stream stays the same)."""
+    column: str
+    draw: str
+    unit: str
+    profile: tuple[str, str] | None = None
+
+
+DRAWN = (Drawn("rho_rate", "rho_rate", "1/s", ("rho", "exponential")),
+         Drawn("rho_step_time", "rho_t", "s", ("rho", "step")),
+         Drawn("rho_period", "rho_period", "s", ("rho", "intermittent")),
+         Drawn("phi_const", "phi_const", "V", ("phi", "constant")),
+         Drawn("phi_freq", "phi_freq", "Hz", ("phi", "slow")), Drawn("phi_phase", "phi_phase", "rad", ("phi", "slow")),
+         Drawn("dist_scale", "dist_scale", ""), Drawn("x1_0", "x1_0", "rad"), Drawn("x2_0", "x2_0", "rad/s"),
+         Drawn("omega", "omega", "rad/s"), Drawn("amplitude", "amplitude", "rad"))
+
+
+def drawn_ranges(c) -> dict[str, tuple[float, float]]:
+    """The range each DRAWN column is uniform on, in its unit (omega = omega_over_pi * pi, rad/s)."""
+    bounds = {name: b for name, b, _ in _vectors(c, None)}
+    bounds["omega"] = (c.omega_over_pi[0] * math.pi, c.omega_over_pi[1] * math.pi)
+    return {d.column: tuple(float(x) for x in bounds[d.draw]) for d in DRAWN}
+
+
+def drawn_columns(sc: dict) -> dict[str, np.ndarray]:
+    """The DRAWN values of a scenario dict, NaN where the scenario's profile does not use one."""
+    kinds = {"rho": (sc["rho_kind"], RHO_PROFILES), "phi": (sc["phi_kind"], PHI_PROFILES)}
+    out = {}
+    for d in DRAWN:
+        x = np.asarray(sc[d.draw], dtype=float)
+        if d.profile is not None:
+            kind, names = kinds[d.profile[0]]
+            x = np.where(np.asarray(kind) == names.index(d.profile[1]), x, np.nan)
+        out[d.column] = x
+    return out
 
 
 def phi_columns(c) -> int:
@@ -49,12 +92,14 @@ def draw_plan(params, n: int | None = None) -> Plan:
     return Plan(n, rho_kind, phi_kind, rng.bit_generator.state, phi_columns(c), "piecewise" in c.phi_profiles)
 
 
-def _vectors(c, plan: Plan):
-    """(name, (lo, hi) or None, values per scenario) in stream order, after the profile choices."""
+def _vectors(c, plan: Plan | None):
+    """(name, (lo, hi) or None, values per scenario) in stream order, after the profile choices
+    (without a plan: the ranges only, the phi table's as if drawn)."""
     u2pi = (0.0, 2 * math.pi)
     pm = (-c.phi_max, c.phi_max)
+    table = (pm if plan.piecewise else None, plan.columns) if plan is not None else (pm, 0)
     return [("rho_rate", c.rho_rate, 1), ("rho_t", c.rho_step_time, 1), ("rho_period", c.rho_period, 1),
-            ("phi_const", pm, 1), ("phi_table", pm if plan.piecewise else None, plan.columns),
+            ("phi_const", pm, 1), ("phi_table", *table),
             ("phi_freq", c.phi_freq, 1), ("phi_phase", u2pi, 1), ("dist_scale", c.disturbance_scale, 1),
             ("x1_0", c.x1_0, 1), ("x2_0", c.x2_0, 1), ("omega", c.omega_over_pi, 1), ("amplitude", c.amplitude, 1)]
 

@@ -27,8 +27,11 @@ import numpy as np
 
 from .campaign_summary import label
 
-COLUMNS = ["id", "rho_profile", "phi_profile", "dist_scale", "x1_0", "x2_0", "omega", "amplitude", "limsup_s",
-           "bound_s", "outside_bound", "rms_e1", "max_e1", "max_v", "diverged", "robust", "chattering", "saturated"]
+# The drawn values (campaign_draw.DRAWN: NaN where the scenario's profile does not use one), then the results
+COLUMNS = ["id", "rho_profile", "rho_rate", "rho_step_time", "rho_period", "phi_profile", "phi_const", "phi_freq",
+           "phi_phase", "dist_scale", "x1_0", "x2_0", "omega", "amplitude", "limsup_s", "bound_s", "outside_bound",
+           "rms_e1", "max_e1", "max_v", "diverged", "robust", "chattering", "saturated", "valve_limited", "max_u",
+           "contraction_outside"]
 KILL_ENV, SIGNAL_ENV, RESUME_ENV = "PAM_FTC_TEST_KILL_AT", "PAM_FTC_TEST_SIGNAL", "PAM_FTC_TEST_RESUME"
 POINTS = ("stream", "between", "written")
 
@@ -105,9 +108,10 @@ def _png(fig) -> bytes:
     return buf.getvalue()
 
 
-def plots(figdata: dict, traj: dict, name: str) -> dict[str, bytes]:
-    """The figures as PNG bytes by file name: the final error's histogram (each variant's
-    Tally.figure_data, the same bars as matplotlib's hist of the values) and the worst trajectories."""
+def plots(figdata: dict, traj: dict, name: str, rows: list[dict] | None = None) -> dict[str, bytes]:
+    """The figures as bytes by file name: the final error's histogram (each variant's Tally.figure_data,
+    the same bars as matplotlib's hist of the values), the worst trajectories, and (given the summary
+    rows) the failure attribution, PNG and SVG (campaign_attribution.attribution_figures)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -127,4 +131,7 @@ def plots(figdata: dict, traj: dict, name: str) -> dict[str, bytes]:
         ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     figs["worst_trajectories.png"] = _png(fig)
+    if rows is not None:
+        from .campaign_attribution import attribution_figures
+        figs.update(attribution_figures(rows, name))
     return figs

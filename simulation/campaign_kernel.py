@@ -1,7 +1,9 @@
 """The campaign's closed loops in C: one batch of scenarios per call of ``run_batch`` (a Dask task).
 
-The generated controller, the plant (7) printed from the derivation and the kernel
-simulation/csrc/pam_ftc_batch.c are compiled once per variant (regressor, robust term) and kept by
+The generated controller, the plant chain printed from the derivation (derivation/plant.py: fault
+(6), valves (2)-(3) limited to their range, plant (7) with its friction; plant_function) with what
+each sample records of it (limits_function), and the kernel simulation/csrc/pam_ftc_batch.c, which
+only integrates and counts, are compiled once per variant (regressor, robust term) and kept by
 each worker process. The params travel as their bytes (``ParamsBlob``) and every cache is keyed by
 their SHA-256, never by a path: a long-lived worker that gets an edited file reloads it, one that
 gets the same bytes again reuses what it built.
@@ -28,11 +30,13 @@ import sympy as sp
 from distributed import WorkerPlugin
 
 from derivation import symbols as S
-from derivation.model import eq7_state_space
+from derivation.model import eq2_3_valve_voltages, eq4_contraction_ratios
 from derivation.params import PHI_PROFILES, RHO_PROFILES, load_params
-from derivation.scenario import eq14_lambdas_of, scenario_values, section5_disturbance, theorem1_s_bound
+from derivation.plant import contraction_range, damping_rate, faulty_command, plant_x2_dot, valve_range
+from derivation.scenario import (eq14_lambdas_of, physical_subs, scenario_values, section5_disturbance,
+                                 theorem1_s_bound)
 
-from .campaign_draw import draw_ids, draw_plan, draw_slice, phi_of, rho_of
+from .campaign_draw import draw_ids, draw_plan, draw_slice, drawn_columns, phi_of, rho_of
 from .metrics import JUMP
 from .sil import controller_library, variant
 
@@ -40,7 +44,7 @@ ROOT = Path(__file__).resolve().parent.parent
 KERNEL_C = Path(__file__).resolve().parent / "csrc" / "pam_ftc_batch.c"
 PLANT_SRC = ROOT / "build" / "sil" / "plant"     # the printed plant, by the digest of its text
 BLOCK = 250   # samples whose fault values are evaluated in one vectorized call
-ACC = 8       # accumulators per scenario of the C kernel (its acc layout)
+ACC = 11      # accumulators per scenario of the C kernel (its acc layout)
 SETUPS_KEPT = 8
 
 
@@ -96,24 +100,63 @@ def robust_width(params) -> float:
     return eps_v + c.eps_w if c.robust == "sampled" else eps_v
 
 
+def _plant_symbols():
+    """SymPy symbols of the kernel's per-scenario inputs besides the state: the fault (6) and Section 5's
+    disturbance amplitudes, drawn per scenario (rho, phi at every RK4 stage time)."""
+    return sp.symbols("rho_k phi_k a_sin a_sgn", real=True)
+
+
 def plant_function(params) -> ca.Function:
-    """Plant (7) as an SX Function (x1, x2, u, a_sin, a_sgn) -> x2_dot, from the derivation: eq (7) with
-    rho = 1, phi = 0 and v = the applied input u, and Section 5's disturbance with free amplitudes."""
+    """The plant chain as an SX Function (x1, x2, v, rho, phi, a_sin, a_sgn) -> x2_dot, from the derivation:
+    the fault u = rho v + phi (6), the valves limited to [u_l_min, u_l_max] (2)-(3), plant (7) with the
+    friction of derivation.plant (b_v/J x2 in d_s unless the file's d_s lumps it) and Section 5's
+    disturbance with free amplitudes."""
     from codegen.bridge import Translator
     vals = scenario_values(params)
-    a_sin, a_sgn = sp.symbols("a_sin a_sgn", real=True)
-    expr = eq7_state_space(vals.omega1, vals.omega2, section5_disturbance(a_sin, a_sgn))[1]
-    expr = expr.subs({S.rho: 1, S.phi: 0})
-    sx = {name: ca.SX.sym(name) for name in ("x1", "x2", "u", "a_sin", "a_sgn")}
-    tr = Translator({S.x1: sx["x1"], S.x2: sx["x2"], S.v: sx["u"], a_sin: sx["a_sin"], a_sgn: sx["a_sgn"]})
+    rho, phi, a_sin, a_sgn = _plant_symbols()
+    u = faulty_command(S.v, rho, phi)
+    expr = plant_x2_dot(params, "linear", u, section5_disturbance(a_sin, a_sgn), vals.omega1, vals.omega2)
+    names = ("x1", "x2", "v", "rho", "phi", "a_sin", "a_sgn")
+    sx = {name: ca.SX.sym(name) for name in names}
+    tr = Translator(dict(zip((S.x1, S.x2, S.v, rho, phi, a_sin, a_sgn), sx.values())))
     return ca.Function("pam_ftc_plant_x2dot", list(sx.values()), [tr(expr)], list(sx), ["x2_dot"])
+
+
+def limits_function(params) -> ca.Function:
+    """What the kernel records at each sample instant t_k, as an SX Function (x1, v, rho, phi) ->
+    (u, valve_limited, contraction_outside), from the derivation: the command u = rho v + phi the valves
+    receive (6); 1 when a valve voltage u0 +- c_u u (2)-(3) is at or beyond a limit of [u_l_min, u_l_max]
+    (the limited voltage is its bound, as simulation.metrics.valve_use counts), else 0; 1 when a
+    contraction ratio eps0 +- r x1/l0 (4) lies outside [0, eps_max] (derivation.plant.contraction_range)."""
+    from codegen.bridge import Translator
+    rho, phi = _plant_symbols()[:2]
+    sub = physical_subs(params)
+    u = faulty_command(S.v, rho, phi)
+    lo, hi = valve_range(params)
+    volts = [x.subs(sub) for x in eq2_3_valve_voltages(u)]
+    at_limit = sp.Or(*[rel for x in volts for rel in (x <= lo, x >= hi)])
+    e_lo, e_hi = contraction_range(params)
+    eps = [e.subs(sub) for e in eq4_contraction_ratios(S.x1)]
+    outside = sp.Or(*[rel for e in eps for rel in (e < e_lo, e > e_hi)])
+    names = ("x1", "v", "rho", "phi")
+    sx = {name: ca.SX.sym(name) for name in names}
+    tr = Translator(dict(zip((S.x1, S.v, rho, phi), sx.values())))
+    outs = [tr(u), tr(sp.Piecewise((1, at_limit), (0, True))), tr(sp.Piecewise((1, outside), (0, True)))]
+    return ca.Function("pam_ftc_plant_limits", list(sx.values()), outs, list(sx),
+                       ["u", "valve_limited", "contraction_outside"])
+
+
+def plant_source(params) -> str:
+    """The C of the kernel's two derived functions (plant_function, limits_function), one file."""
+    from codegen.emit import function_source
+    return (function_source(plant_function(params), "pam_ftc_plant_x2dot") + "\n"
+            + function_source(limits_function(params), "pam_ftc_plant_limits"))
 
 
 def campaign_library(params, regressor: str, robust: str | None = None):
     """The generated controller + the generated plant + the C kernel, compiled once per variant
     (regressor, robust term; None keeps the file's robust term)."""
-    from codegen.emit import function_source
-    src = function_source(plant_function(params), "pam_ftc_plant_x2dot")
+    src = plant_source(params)
     plant_c = PLANT_SRC / f"plant_{hashlib.sha256(src.encode()).hexdigest()[:16]}.c"
     if not plant_c.exists():
         plant_c.parent.mkdir(parents=True, exist_ok=True)
@@ -216,6 +259,15 @@ def run_batch(params, sc: dict, regressor: str, record: bool = False, robust: st
     params: a ParamsBlob, or a params file's path (its bytes are read now). robust: the robust term
     of eq (20), 'paper' or 'sampled' (None: the file's). With record=True the loop is advanced one
     sample per C call and x1, y_d and v (NaN once diverged) are kept (for plots).
+
+    Per scenario, counted at the sample instants t_k while the loop is live: 'saturated' samples
+    (|v| >= PAM_FTC_V_MAX: the generated step's own clamp, only with [actuator] saturate), 'valve_limited'
+    samples (a valve voltage u0 +- c_u u at or beyond a limit of [u_l_min, u_l_max], u = rho v + phi at
+    t_k; beyond it the plant gets the limited voltage, not what was asked), 'max_u' (largest |u| requested)
+    and 'contraction_outside' samples (eps0 +- r x1/l0 outside [0, eps_max]: the muscle model is
+    outside its range). 'bound_s' is Theorem 1's bound (23) for the continuous-time law (widened for
+    robust 'sampled'), friction included in lambda1 of (14): a reference, not a guarantee for the
+    sampled loop.
     """
     blob = params if isinstance(params, ParamsBlob) else ParamsBlob.read(params)
     params, vals, ctl, block_fn = setup(blob, regressor, robust)
@@ -252,18 +304,18 @@ def run_batch(params, sc: dict, regressor: str, record: bool = False, robust: st
         if record:   # acc[:, 6] holds the v this sample gave every scenario still alive
             traj["v"].append(np.where(alive.astype(bool), acc[:, 6], np.nan))
     eta = c.rho_min * vals.omega2
-    lam = eq14_lambdas_of(c.phi_max, c.rho_min, a_sin, a_sgn, eta, amp, w, regressor)
+    lam = eq14_lambdas_of(c.phi_max, c.rho_min, a_sin, a_sgn, eta, amp, w, regressor, damping_rate(params))
     # (23) with kappa * width in mu2 (31): the sampled term's width never exceeds robust_width
     widened = dataclasses.replace(g, eps_v=robust_width(params))
     bound = theorem1_s_bound(eta, vals.omega1, widened, lam, (1.0 - c.rho_min) / c.rho_min, regressor)
     ok = alive.astype(bool)
     res = {"id": sc["id"], "rho_profile": np.array(RHO_PROFILES)[sc["rho_kind"]],
-           "phi_profile": np.array(PHI_PROFILES)[sc["phi_kind"]], "dist_scale": sc["dist_scale"],
-           "x1_0": sc["x1_0"], "x2_0": sc["x2_0"], "omega": w, "amplitude": amp, "limsup_s": acc[:, 2],
-           "bound_s": bound, "outside_bound": ok & (acc[:, 2] > bound),
+           "phi_profile": np.array(PHI_PROFILES)[sc["phi_kind"]], **drawn_columns(sc),
+           "limsup_s": acc[:, 2], "bound_s": bound, "outside_bound": ok & (acc[:, 2] > bound),
            "rms_e1": np.sqrt(acc[:, 0] / (steps - k_window)), "max_e1": acc[:, 1], "max_v": acc[:, 3], "diverged": ~ok,
            "robust": np.full(n, params.controller.robust), "chattering": acc[:, 4].astype(np.int64),
-           "saturated": acc[:, 5].astype(np.int64)}
+           "saturated": acc[:, 5].astype(np.int64), "valve_limited": acc[:, 8].astype(np.int64),
+           "max_u": acc[:, 9], "contraction_outside": acc[:, 10].astype(np.int64)}
     if record:
         res["trajectory"] = {k: np.array(v) for k, v in traj.items()}
     return res

@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 
 from .campaign_cluster import WINDOW_PER_WORKER
+from .campaign_io import COLUMNS
 from .campaign_run import batch_bytes_per_scenario
 
 CLIENT_BASE = 250 << 20     # the client process: numpy, SymPy, CasADi, Dask, a LocalCluster's scheduler (~150 MiB here)
@@ -39,8 +40,9 @@ def estimate(params, n: int, batch: int, workers: int) -> dict:
     from .campaign_draw import phi_columns
     batch = min(batch, n)
     window = WINDOW_PER_WORKER * workers * batch
-    per_batch_io = 8 * (2 * 18 + 14 + phi_columns(c))        # a result and a drawn batch, per scenario
-    client = CLIENT_BASE + CLIENT_PER_SCENARIO * n + window * 8 * 2 * 18
+    cols = len(COLUMNS)
+    per_batch_io = 8 * (2 * cols + 14 + phi_columns(c))      # a result and a drawn batch, per scenario
+    client = CLIENT_BASE + CLIENT_PER_SCENARIO * n + window * 8 * 2 * cols
     worker = (WORKER_BASE + WORKER_PER_SCENARIO * n
               + WINDOW_PER_WORKER * batch * (batch_bytes_per_scenario(params) + per_batch_io))
     return {"client": client, "worker": worker, "local": client + workers * worker}

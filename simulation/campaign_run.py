@@ -49,12 +49,13 @@ def warm(client, key: str, regressor: str, robust: str, where: str = "", timeout
 
 def run_variant(client, key: str, n: int, regressor: str, robust: str, batch: int,
                 csv_path: Path | None = None, progress: bool = True, where: str = "", timeout: float = 10.0,
-                keep: list | None = None) -> Tally:
+                keep: list | None = None, factors=None) -> Tally:
     """Every batch of one variant of the shared params ``key`` (campaign_kernel.share) through the
     cluster; each result goes to the CSV (in scenario order) and the Tally as it arrives, and to
-    ``keep`` (a list) when one is given."""
+    ``keep`` (a list) when one is given. factors: the drawn parameters to attribute failures to
+    (campaign_attribution.factors; None: no attribution)."""
     starts = list(range(0, n, batch))
-    tally = Tally(n, regressor, robust)
+    tally = Tally(n, regressor, robust, factors)
     out = CsvStream(csv_path, starts) if csv_path is not None else None
 
     def submit(i: int):

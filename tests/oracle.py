@@ -15,7 +15,8 @@ Corrections used (report.md, "Errata"):
 
 Issue 11's variants, from the design of the sampled loop and the valve limits (not from the toolkit):
   * robust "sampled": (20) with the width eps_s = eps_v + min(2 ts b (G_hat^T w)^2, eps_w), where
-    b = rho_bar omega2, rho_bar = max(1, rho_inf, rho_inf + rho_amp) bounds the input gain rho omega2
+    b = rho_bar * max of the input gain of (1)-(4) over the operating angles (variant_constants),
+    rho_bar = max(1, rho_inf, rho_inf + rho_amp) bounding rho
   * saturate: the command sent is v clipped to |v| <= u_max = min(u0 - u_l_min, u_l_max - u0)/c_u
     (both valve voltages u0 +- c_u v of (2)-(3) in [u_l_min, u_l_max]); on a sample where the law's v
     is beyond u_max the forcing terms of (21)-(22) are off, so the estimates only leak
@@ -84,11 +85,31 @@ def d_s(prm, x1, x2):
     return d["a_sin"] * math.sin(x1) * x2 + d["a_sgn"] * _sign(x1 * x2)
 
 
+def input_gain(prm, theta):
+    """d(x2')/du of (1)-(4) at the angle theta: (r c0 c_u/J)(g(eps1) + g(eps2)), g the force profile of (4)."""
+    p = prm["physical"]
+    g = lambda e: p["c1"] * e * e + p["c2"] * e + p["c3"]  # noqa: E731
+    dlt = p["r"] * theta / p["l0"]
+    return p["r"] * p["c0"] * p["c_u"] / p["J"] * (g(p["eps0"] + dlt) + g(p["eps0"] - dlt))
+
+
+def operating_angle(prm):
+    """The angles the input-gain bound covers: |theta| up to the largest reference amplitude plus the
+    largest start (file and campaign), and no further than both contractions stay in [0, eps_max]."""
+    p, c = prm["physical"], prm["campaign"]
+    amp = max([abs(prm["reference"]["amplitude"])] + [abs(a) for a in c["amplitude"]])
+    start = max([abs(prm["initial"]["x1"])] + [abs(x) for x in c["x1_0"]])
+    eps_max = p.get("eps_max", 1.0)
+    return min(amp + start, min(p["eps0"], eps_max - p["eps0"]) * p["l0"] / p["r"])
+
+
 def variant_constants(prm):
-    """b (input-gain bound), eps_w (cap of the widening) and u_max (valve limit on v) of the file."""
+    """b (input-gain bound), eps_w (cap of the widening) and u_max (valve limit on v) of the file.
+    b = rho_bar * the largest input gain over the operating angles: g(eps0 + d) + g(eps0 - d) is even
+    and quadratic in d, so its largest value is at d = 0 or at the largest angle."""
     f, p, a = prm["fault"], prm["physical"], prm["actuator"]
     rho_bar = max(1.0, f["rho_inf"], f["rho_inf"] + f["rho_amp"])
-    return {"b": rho_bar * plant_coefficients(prm)[1],
+    return {"b": rho_bar * max(input_gain(prm, 0.0), input_gain(prm, operating_angle(prm))),
             "eps_w": float(prm["controller"]["eps_w"]),
             "u_max": min(p["u0"] - a["u_l_min"], a["u_l_max"] - p["u0"]) / p["c_u"]}
 

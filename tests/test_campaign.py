@@ -1,5 +1,6 @@
-"""Fault campaigns: reproducible on 1 or 2 Dask workers, Theorem 1 respected, the C kernel right,
-both robust terms compared (chattering and saturated samples counted in the kernel)."""
+"""Fault campaigns: reproducible on 1 or 2 Dask workers, observed within Theorem 1's bound where its
+premise (valves that do not limit) holds, the C kernel right, both robust terms compared (chattering,
+saturated, valve-limited and contraction samples counted in the kernel)."""
 from __future__ import annotations
 
 import csv
@@ -12,9 +13,10 @@ import numpy as np
 import pytest
 
 from codegen.emit import render_tree
-from conftest import PAPER, mutate_params, run_module
+from conftest import PAPER, mutate_many, mutate_params, run_module
 from derivation.params import PHI_PROFILES, RHO_PROFILES, load_params
 from derivation.lyapunov import lemma1_kappa
+from derivation.plant import damping_rate
 from derivation.scenario import phi_value, scenario_values, theorem1_mu, theorem1_p, theorem1_s_bound
 from simulation import campaign
 from simulation.campaign import COLUMNS, draw, phi_of, rho_of, run_batch, run_campaign, summarize as campaign_summary
@@ -22,6 +24,12 @@ from simulation.metrics import chattering, summarize
 from simulation.sil import run_sil
 
 N = 50
+WIDE_VALVES = [("actuator", "u_l_min", "-1.0e6"), ("actuator", "u_l_max", "1.0e6")]   # they never limit
+
+
+def same(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal arrays, NaN equal to NaN in float columns (a drawn value a profile does not use)."""
+    return np.array_equal(a, b, equal_nan=np.issubdtype(np.asarray(a).dtype, np.floating))
 
 
 @pytest.fixture(scope="module")
@@ -33,14 +41,24 @@ def one_and_two():
 def test_same_results_on_one_and_two_workers(one_and_two):
     a, b = one_and_two
     for k in COLUMNS:
-        assert np.array_equal(a[k], b[k]), k
+        assert same(a[k], b[k]), k
 
 
-def test_corrected_regressor_within_theorem1(one_and_two):
-    a, _ = one_and_two
+def test_corrected_regressor_observed_within_theorem1_where_the_valves_do_not_limit(tmp_path, one_and_two):
+    """Theorem 1 assumes the plant gets u = rho v + phi: with valves that never limit, every scenario of the
+    corrected regressor is observed within its (continuous-time) bound (23). The paper's file's valves,
+    [0, 2] V around u0 = 0.5 V, limit every scenario (the reference's feedforward, 0.605 V, is beyond the
+    0.5 V both valves give), and the errors grow."""
+    path = tmp_path / "wide.toml"
+    path.write_text(mutate_many(WIDE_VALVES))
+    a = run_batch(str(path), draw(load_params(path), N), "reference")
+    assert not a["valve_limited"].any()
     assert not a["diverged"].any()
     assert not a["outside_bound"].any() and np.all(a["limsup_s"] <= a["bound_s"])
     assert np.all(a["max_e1"] < 0.5) and np.all(a["limsup_s"] > 0)
+    real, _ = one_and_two
+    assert np.array_equal(real["bound_s"], a["bound_s"])         # (23) does not see the valves
+    assert np.all(real["valve_limited"] > 0) and real["max_e1"].max() > a["max_e1"].max()
 
 
 def test_draw_reproducible_and_faults_in_range():
@@ -73,9 +91,14 @@ def test_kernel_matches_sil_on_the_paper_scenario(paper_params):
     assert res["max_e1"][0] == pytest.approx(sil["max_e1"], rel=1e-9)
     assert res["limsup_s"][0] == pytest.approx(sil["limsup_s"], rel=1e-9)
     assert res["rms_e1"][0] == pytest.approx(sil["rms_e1"], rel=1e-6)   # window of the same samples
-    # the kernel's chattering count is simulation.metrics.chattering of the SIL run (Section 5 chatters)
-    assert res["chattering"][0] == sil["chattering"]["alternations"] > 0
+    # the kernel's chattering count is simulation.metrics.chattering of the SIL run (with the valves
+    # limited to [0, 2] V the sampled loop no longer chatters: no plant response to v's +-74 V swings)
+    assert res["chattering"][0] == sil["chattering"]["alternations"]
     assert res["saturated"][0] == 0 and res["robust"][0] == "paper"
+    # the valves and muscles as simulation.metrics counts them along the SIL run, sample for sample
+    assert res["valve_limited"][0] == sil["valve"]["limited_samples"] > 0
+    assert res["max_u"][0] == pytest.approx(sil["valve"]["max_abs_u"], rel=1e-9)
+    assert res["contraction_outside"][0] == sil["contraction"]["outside_samples"] > 0
 
 
 def test_existing_scheduler_and_cli(tmp_path):
@@ -114,11 +137,13 @@ def test_bad_campaign_params(tmp_path):
     assert res.returncode == 2 and "campaign.rho_profiles" in res.stderr and not (tmp_path / "o").exists()
 
 
-def short_file(tmp_path, name="short", horizon="1.0", **changes) -> str:
-    """A copy of the paper's file with a short campaign horizon and [campaign] keys changed (TOML literals)."""
+def short_file(tmp_path, name="short", horizon="1.0", other=(), **changes) -> str:
+    """A copy of the paper's file with a short campaign horizon, [campaign] keys changed (TOML literals),
+    and the (section, key, literal) changes of ``other``."""
     text = mutate_params("campaign", "horizon", horizon)
     for key, literal in changes.items():
         text = mutate_params("campaign", key, literal, text)
+    text = mutate_many(other, text)
     path = tmp_path / f"{name}.toml"
     path.write_text(text)
     return str(path)
@@ -141,7 +166,10 @@ def test_paper_file_draws_the_same_scenarios():
     assert sc["amplitude"].tolist() == [1.0] * 5
     res = run_batch(str(PAPER), {k: v[:2] for k, v in draw(load_params(PAPER), 6).items()}, "paper")
     assert res["bound_s"].tolist() == pytest.approx([1.8198639363927183, 1.6999539883238943], rel=1e-12)
-    assert res["max_e1"].tolist() == pytest.approx([0.08517072125771497, 0.09877525074042348], rel=1e-9)
+    # recorded with the valves limited to [0, 2] V (before them, with the plant getting u unlimited:
+    # 0.08517072125771497, 0.09877525074042348)
+    assert res["max_e1"].tolist() == pytest.approx([0.09772622159638666, 0.10522267661068085], rel=1e-9)
+    assert res["valve_limited"].tolist() == [11948, 8732] and res["contraction_outside"].tolist() == [3955, 3812]
 
 
 def test_amplitude_follows_the_file(tmp_path):
@@ -208,7 +236,9 @@ def test_help_states_exit_statuses():
 
 def test_all_diverging_campaign_completes(tmp_path):
     out = tmp_path / "out"
-    res = run_module("simulation.campaign", "--params", short_file(tmp_path, horizon="0.5", x1_0="[900.0, 990.0]"),
+    # the valves bound the plant's input, so it is the initial speed that carries x1 past 1e3 rad
+    res = run_module("simulation.campaign", "--params", short_file(tmp_path, horizon="0.5", x1_0="[900.0, 990.0]",
+                                                                   x2_0="[3000.0, 4000.0]"),
                      "--scenarios", "8", "--workers", "2", "--quiet", "--out", str(out))
     assert res.returncode == 0, res.stderr
     summary = json.loads((out / "summary.json").read_text())
@@ -255,10 +285,12 @@ def test_failure_mid_campaign_keeps_the_old_set(tmp_path, monkeypatch):
 
 def test_kernel_chattering_is_the_metric_on_recorded_runs(tmp_path):
     """Per scenario, the kernel's count (carried across blocks of BLOCK samples) is simulation.metrics.chattering
-    of the v the same kernel recorded one sample per call, also for a run that diverges part way."""
-    path = short_file(tmp_path, horizon="0.6")
+    of the v the same kernel recorded one sample per call, also for a run that diverges part way. With
+    valves of +-100 V, which the transient's chattering v stays within (the paper's [0, 2] V damp it out)."""
+    path = short_file(tmp_path, horizon="0.6", other=[("actuator", "u_l_min", "-100.0"),
+                                                      ("actuator", "u_l_max", "100.0")])
     sc = draw(load_params(path), 12)
-    sc["x1_0"][3] = 40.0                                    # this one diverges after a few samples
+    sc["x2_0"][3] = 3000.0          # the valves cannot stop this one before |x1| passes 1e3 rad (after 339 samples)
     seen = 0
     for rob in ("paper", "sampled"):
         rec = run_batch(path, sc, "paper", record=True, robust=rob)
@@ -293,7 +325,7 @@ def test_sampled_bound_widens_by_kappa_eps_w(tmp_path):
         eta = c.rho_min * scenario_values(params).omega2
         d = params.disturbance
         lam = campaign.eq14_lambdas_of(c.phi_max, c.rho_min, d.a_sin * sc["dist_scale"], d.a_sgn * sc["dist_scale"],
-                                       eta, sc["amplitude"], sc["omega"], reg)
+                                       eta, sc["amplitude"], sc["omega"], reg, damping_rate(params))
         beta = (1 - c.rho_min) / c.rho_min
         omega1 = scenario_values(params).omega1
         assert np.array_equal(paper, theorem1_s_bound(eta, omega1, g, lam, beta, reg))
@@ -323,8 +355,8 @@ def test_saturated_samples(tmp_path):
         assert not r["saturated"].any() and r["max_v"].max() > 1.0
     sat = tmp_path / "sat.toml"       # a valve range wide enough that only the transient saturates
     with open(path) as fh:
-        sat.write_text(fh.read().replace("saturate = false", "saturate = true")
-                       .replace("u_l_min = 0.0", "u_l_min = -12.0").replace("u_l_max = 1.0", "u_l_max = 20.5"))
+        sat.write_text(mutate_many([("actuator", "saturate", "true"), ("actuator", "u_l_min", "-12.0"),
+                                    ("actuator", "u_l_max", "20.5")], fh.read()))
     params = load_params(sat)
     assert params.actuator.saturate
     v_max = campaign.v_limit(params)

@@ -75,8 +75,13 @@ def test_exit_codes_documented():
 
 
 def test_all_diverging_is_a_finding_not_an_error(tmp_path):
-    """Every initial state diverges: exit 0, no traceback, the summary counts them all."""
+    """Every initial state diverges: exit 0, no traceback, the summary counts them all. (The valves bound
+    the plant's input: the initial speed carries x1 past 1e3 rad within the 0.05 s horizon.)"""
     path = _file(tmp_path, "div", "campaign", "x1_0", "[900.0, 990.0]")
+    with open(path) as fh:
+        text = mutate_params("campaign", "x2_0", "[3000.0, 4000.0]", fh.read())
+    with open(path, "w") as fh:
+        fh.write(text)
     out = tmp_path / "out"
     res = subprocess.run([sys.executable, "-m", "simulation.campaign", "--params", path, "--scenarios", str(N),
                           "--workers", "1", "--regressor", "paper", "--robust", "paper", "--no-plots", "--quiet",

@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+import oracle
 from conftest import ROOT, mutate_params, run_module
 from codegen.emit import render_tree, write_tree
 from codegen.error_bound import running_error_bound
@@ -115,14 +116,13 @@ def test_strict_compile_both_precisions(variant):
 
 
 def test_macros_are_the_params_values(variant):
-    """b = rho_bar*omega2, eps_w, u_max = min(u0 - u_l_min, u_l_max - u0)/c_u, as the double header prints them."""
+    """b = rho_bar * sup of (1)-(4)'s input gain (the oracle's), eps_w, u_max = min(u0 - u_l_min, u_l_max - u0)/c_u, as the double header prints them."""
     p = variant["params"]
     header = (variant["out"] / "c" / "pam_ftc.h").read_text()
     macros = {m: float(x) for m, x in re.findall(r"#define (PAM_FTC_\w+) ([-+0-9.e]+)\n", header)}
     if variant["robust"] == "sampled":
-        from derivation.scenario import scenario_values
-        rho_bar = max(1.0, p.fault.rho_inf, p.fault.rho_inf + p.fault.rho_amp)
-        assert macros["PAM_FTC_INPUT_GAIN_MAX"] == rho_bar * scenario_values(p).omega2
+        assert macros["PAM_FTC_INPUT_GAIN_MAX"] == pytest.approx(oracle.variant_constants(oracle.load(p.path))["b"],
+                                                                 rel=1e-15)
         assert macros["PAM_FTC_EPS_W"] == p.controller.eps_w
     if variant["saturate"]:
         ph, a = p.physical, p.actuator
@@ -288,7 +288,10 @@ def test_constant_values_follow_the_params(tmp_path):
     params = load_params(path)
     b, eps_w, u_max = constant_values(params)
     assert u_max == 0.25 and eps_w == params.controller.eps_w
-    assert b == 1.5 * scenario_values(params).omega2
+    prm = oracle.load(path)
+    assert b == pytest.approx(1.5 * max(oracle.input_gain(prm, 0.0), oracle.input_gain(prm, oracle.operating_angle(prm))),
+                              rel=1e-15)
+    assert b > 1.5 * scenario_values(params).omega2      # c1 > 0: the gain grows away from theta = 0
     assert constant_values(params, "paper", False) == []
 
 
