@@ -72,6 +72,11 @@ def _plant_terms(params, t, X):
 
 
 def test_closed_loop_rhs_linear_and_nonlinear(paper_params):
+    """With valves that never limit (the paper's model), (7) and (1)-(4) differ by exactly (5)'s remainder;
+    the limited valves are tested in test_plant_chain.py."""
+    import dataclasses
+    paper_params = dataclasses.replace(paper_params, actuator=dataclasses.replace(
+        paper_params.actuator, u_l_min=-1e12, u_l_max=1e12))
     lin, non = closed_loop_rhs(paper_params, "linear"), closed_loop_rhs(paper_params, "nonlinear")
     ph = paper_params.physical
     for _ in range(100):

@@ -24,6 +24,8 @@ NAMES = (*FIG_NAMES, SWEEP_FIGURE)   # Figures 2-6, faults, estimates, and the r
 from simulation.metrics import CONTRACTION, REL_RUN, rate_label, single_vs_double, summarize
 from simulation.sil import run_sil
 
+# valves far beyond every voltage of a run: the paper's own model, whose loop can chatter and diverge
+WIDE_VALVES = [("actuator", "u_l_min", "-1e12"), ("actuator", "u_l_max", "1e12")]
 SECTION5_LABELS = [r"\b1 ?kHz\b", r"\b1000 Hz\b", r"Section 5", r"(?<![\d.])0\.3 s\b", r"(?<![\d.])20 s\b"]
 
 
@@ -86,7 +88,7 @@ def test_short_horizon_500hz_chatters(tmp_path):
     """--horizon 0.5 on a 500 Hz file: completes, figures present; the labels take the run's horizon
     (not the file's) and Figure 6 names the chattering window the run found."""
     f = _file(tmp_path, "chatter500", [("simulation", "ts", "0.002"), ("simulation", "horizon", "12.0"),
-                                       ("scenario", "name", '"Chattering test joint"')])
+                                       ("scenario", "name", '"Chattering test joint"'), *WIDE_VALVES])
     out = tmp_path / "out"
     res = run_module("simulation", "--params", str(f), "--out", str(out), "--horizon", "0.5")
     assert res.returncode == 0, res.stderr[-2000:]
@@ -112,7 +114,8 @@ def test_short_horizon_500hz_chatters(tmp_path):
 def diverging(tmp_path_factory):
     folder = tmp_path_factory.mktemp("div")
     f = _file(folder, "diverging", [("simulation", "horizon", "0.3"), ("reference", "amplitude", "2.4"),
-                                    ("reference", "omega_over_pi", "3.0"), ("scenario", "name", '"Too fast"')])
+                                    ("reference", "omega_over_pi", "3.0"), ("scenario", "name", '"Too fast"'),
+                                    *WIDE_VALVES])
     return f, folder
 
 
@@ -124,17 +127,23 @@ def test_divergence_is_a_finding(diverging):
     text = (out / "summary.json").read_text()
     assert "NaN" not in text and "Infinity" not in text
     s = json.loads(text)
-    stops = [r[k]["stopped"] for r in s["runs"] for k in ("continuous", "sampled")]
-    assert all(st is not None and 0 < st["t"] < 0.3 for st in stops), stops
+    # the nonlinear plant diverges to overflow; the linear one, behind valves limited to +-1e12 V, runs away
+    # to angles far beyond the reference instead
+    for r in s["runs"]:
+        for k in ("continuous", "sampled"):
+            st, m = r[k]["stopped"], r[k]
+            if r["plant"] == "nonlinear":
+                assert st is not None and 0 < st["t"] < 0.3, (r["plant"], k, st)
+            assert st is not None or (not m["ends_in_band"] and m["max_e1"] > 100), (r["plant"], k, m["max_e1"])
+    stops = [r[k]["stopped"] for r in s["runs"] for k in ("continuous", "sampled") if r[k]["stopped"]]
     assert {st["reason"] for st in stops} <= {"pam_ftc_step returned PAM_FTC_ERR_RANGE", "plant state not finite",
                                               "closed-loop state not finite (RK4 of the continuous law)",
                                               "control law output v, s not finite (RK4 of the continuous law)"}
-    lin = s["runs"][0]["sampled"]
-    assert not lin["completed"] and lin["samples"] == round(lin["stopped"]["t"] / 0.001)
-    assert not s["single_vs_double"]["within_tolerance"]
+    non = next(r for r in s["runs"] if r["plant"] == "nonlinear")["sampled"]
+    assert not non["completed"] and non["samples"] == round(non["stopped"]["t"] / 0.001)
     md = (out / "summary.md").read_text()
     assert "Closed loops that diverged and stopped before the horizon" in md
-    assert f"linear/paper sampled stopped at t = {lin['stopped']['t']:.4g} s ({lin['stopped']['reason']})" in md
+    assert f"nonlinear/paper sampled stopped at t = {non['stopped']['t']:.4g} s ({non['stopped']['reason']})" in md
     assert "Too fast" in (out / "figures" / "fig2_angle.svg").read_text()
 
 
@@ -165,11 +174,11 @@ def test_one_sample_and_truncated_runs(tmp_path, paper_params):
 
 def test_run_sil_stops_instead_of_raising(paper_params, diverging):
     params = load_params(diverging[0])
-    run = run_sil(params, "double", horizon=0.3)
+    run = run_sil(params, "double", "nonlinear", horizon=0.3)
     st = run["stopped"]
     assert st is not None and st["reason"].startswith(("pam_ftc_step returned", "plant state not finite"))
     assert len(run["t"]) == round(st["t"] / params.simulation.ts) and np.isfinite(run["x1"]).all()
-    cont = run_continuous(params, horizon=0.3)
+    cont = run_continuous(params, "nonlinear", horizon=0.3)
     assert cont["stopped"] is not None and np.isfinite(cont["x1"]).all() and cont["t"][-1] < cont["stopped"]["t"]
 
 

@@ -24,9 +24,11 @@ EDGES = {
     "one sample": [("simulation", "horizon", "0.001"), ("campaign", "horizon", "0.001")],
     "half a second": [("simulation", "horizon", "0.5"), ("campaign", "horizon", "0.5")],
     "slow 20 Hz": [("simulation", "ts", "0.05"), ("simulation", "horizon", "2.0"), ("campaign", "horizon", "2.0")],
-    # a reference far faster than the loop can follow: the sampled loop leaves every bound
+    # a reference far faster than the loop can follow, valves that never limit (the paper's own model):
+    # the sampled loop leaves every bound
     "diverging": [("reference", "omega_over_pi", "40.0"), ("reference", "amplitude", "3.0"),
-                  ("simulation", "horizon", "2.0"), ("campaign", "horizon", "1.0"), ("gains", "gamma0", "1000.0")],
+                  ("simulation", "horizon", "2.0"), ("campaign", "horizon", "1.0"), ("gains", "gamma0", "1000.0"),
+                  ("actuator", "u_l_min", "-1e12"), ("actuator", "u_l_max", "1e12")],
 }
 
 
