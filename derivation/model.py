@@ -10,6 +10,7 @@ opposite sign; only ``"muscles_drive"`` reproduces the signs of eq (5) (a check 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import sympy as sp
 
@@ -45,6 +46,7 @@ def eq4_forces(theta: sp.Expr = S.theta, u: sp.Expr = S.u) -> tuple[sp.Expr, sp.
     return P1 * eq4_force_profile(eps1) + S.c4, P2 * eq4_force_profile(eps2) + S.c4
 
 
+@lru_cache(maxsize=64)   # pure, and solved by SymPy: every check and plant asks for the same few forms
 def eq1_theta_ddot(convention: str = "muscles_drive", theta: sp.Expr = S.theta,
                    theta_dot: sp.Expr = S.theta_dot, u: sp.Expr = S.u, d: sp.Expr = S.d) -> sp.Expr:
     """Eqs (1)-(4): theta_ddot of the nonlinear model under the chosen sign convention."""
@@ -69,6 +71,7 @@ class Linearization:
     remainder: sp.Expr     # nonlinear model minus the linearization (exact)
 
 
+@lru_cache(maxsize=4)
 def eq5_linearize(convention: str = "muscles_drive") -> Linearization:
     """Eq (5): first-order Taylor expansion of eqs (1)-(4) at theta = 0, u = 0."""
     f = eq1_theta_ddot(convention)

@@ -227,7 +227,7 @@ def _options(args, params) -> float:
 
 
 def _main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog=TOOL, description=__doc__.split("\n\n")[0] + ".",
+    ap = argparse.ArgumentParser(prog=TOOL, description=__doc__.split("\n\n")[0].rstrip(".") + ".",
                                  epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: %(default)s)")
     ap.add_argument("--out", type=Path, default=None,
@@ -242,7 +242,8 @@ def _main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-sweep", action="store_true",
                     help="skip the table across sample rates (ts/4 .. 10 ts, both robust terms) and its figure")
     ap.add_argument("--strict", action="store_true",
-                    help=f"exit {EXIT_FINDING} when any closed loop stopped early or does not end inside --band")
+                    help=f"exit {EXIT_FINDING} when any closed loop stopped early, does not end inside --band, or "
+                         "leaves the muscle's contraction range [0, eps_max]")
     args = ap.parse_args(argv)
     if not 1 <= args.substeps <= 1000:
         raise UsageError(f"--substeps = {args.substeps}: must be an integer in [1, 1000]")
