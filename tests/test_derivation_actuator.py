@@ -58,6 +58,21 @@ def test_paper_is_infeasible_within_its_valves():
     assert clamp.remedy == {"actuator": {"saturate": False}}
 
 
+def test_paper_with_the_clamp_is_reported_infeasible(tmp_path):
+    """The paper's file with saturate = true: the clamp check is an erratum of this file's own setting, for
+    the stated reason (rho_min u_max - max |phi| falls short of the reference's command), its remedy turns
+    the clamp off, and the anti-windup check says the proof's cancellations are lost."""
+    f = tmp_path / "clamped.toml"
+    f.write_text(mutate_params("actuator", "saturate", "true"))
+    _, _, checks = _actuator_checks(f)
+    by = _by_id(checks)
+    clamp = by["actuator_feasibility:3"]
+    assert clamp.status == "erratum" and "not this file's setting" not in clamp.claim
+    assert "1.842 V against u_max = 0.5 V" in clamp.detail and "rho_min u_max - max |phi| = -0.2 V" in clamp.detail
+    assert clamp.remedy == {"actuator": {"saturate": False}}
+    assert by["actuator_anti_windup:3"].status != "verified"
+
+
 def test_reach_negative_control(tmp_path):
     """The joint's reference is well within its valves' reach; ten times faster, it needs more than the
     valves can apply: the reach check says plainly that it cannot be tracked, and recommends no setting."""
