@@ -135,7 +135,7 @@ def markdown(summary: dict) -> str:
     where = (f"t in [{summary['horizon'] / 2:g}, {summary['horizon']:g}] s" if not stops
              else "the second half of each run (some stopped early, see below)")
     head = ("| plant | regressor | RMS e1 [rad] | max e1 [rad] | max v [V] | enters band [s] | lim sup s "
-            "| bound (23) | Theorem 1 (continuous-time law) |\n|---|---|---|---|---|---|---|---|---|")
+            "| bound (23) | Theorem 1's V2 bound (continuous-time law) |\n|---|---|---|---|---|---|---|---|---|")
     lines = [f"{summary['scenario']} ({summary['params']}): ts = {summary['ts']:g} s, "
              f"horizon {summary['horizon']:g} s, "
              f"{summary['substeps']} RK4 sub-steps of the plant per sample.", "",
@@ -148,10 +148,10 @@ def markdown(summary: dict) -> str:
         note = "n/a (no samples)"
         if c["theorem1"]:
             th = c["theorem1"]["corrected"]
-            note = "holds" if th["holds"] else f"violated by {_f(th['max_excess'], '.3g')}"
+            note = "within along this run" if th["holds"] else f"violated by {_f(th['max_excess'], '.3g')}"
             if "as_printed" in c["theorem1"]:
                 ap = c["theorem1"]["as_printed"]
-                note += "; as printed: " + ("holds" if ap["holds"] else f"violated by {_f(ap['max_excess'], '.3g')}")
+                note += "; as printed: " + ("within" if ap["holds"] else f"violated by {_f(ap['max_excess'], '.3g')}")
         if r["plant"] == "nonlinear":
             note += " (not covered by the proof)"
         elif c["valve"]["limited_samples"]:

@@ -86,12 +86,15 @@ def _completed(r: dict) -> str:
 def sweep_markdown(rows: list[dict]) -> list[str]:
     """The table of summary.md: one line per rate and variant."""
     lines = ["Sampled loop across rates (linear plant, the file's regressor; chattering: v alternates in sign on "
-             "consecutive samples with jumps > 1 V; predicted: samples where ts rho omega2 (gamma0 + (G^T w)^2/eps) "
-             "> 1 along the run):", "",
-             "| rate | robust | chattering samples | predicted samples | RMS e1 over [T/2, T] [rad] | max v [V] | "
-             "completed |", "|---|---|---|---|---|---|---|"]
+             "consecutive samples with jumps > 1 V; predicted: samples where k = ts rho omega2 a(u) (gamma0 + "
+             "(G^T w)^2/eps) along the run exceeds 1 (a sign flip) and 2 (sustained alternation), a(u) the valves' "
+             "du_a/du):", "",
+             "| rate | robust | chattering samples | predicted k > 1 | predicted k > 2 | RMS e1 over [T/2, T] [rad] | "
+             "max v [V] | completed |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
+        sustained = r["predicted"].get("sustained", {"samples": 0})
         lines.append(f"| {r['rate']} | {r['robust']} | {_window(r['chattering'])} | {_window(r['predicted'])} | "
+                     f"{_window(sustained)} | "
                      f"{_f(r['rms_e1'])} | {_f(r['max_v'])} | "
                      f"{_completed(r)} |")
     return lines
