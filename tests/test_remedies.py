@@ -14,6 +14,7 @@ diverged, exceeds it).
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
@@ -62,43 +63,45 @@ def _merge(remedies) -> dict:
     return out
 
 
-def _remedies():
-    """(name, params, remedy, the ids it comes from): each remedy that must work alone, and per variant all
-    of its remedies together."""
+VARIANTS = {name: (params, expected, alone) for name, params, expected, alone in _variants()}
+
+
+@functools.lru_cache(maxsize=None)
+def _remedies(name: str) -> tuple:
+    """(remedy, the ids it comes from) for one variant: each remedy that must work alone, and all of its
+    remedies together. Computed when a test asks (not at collection: every pytest worker collects)."""
     from derivation.checks import Context, run_all
     from derivation.scenario import scenario_values
-    out = []
-    for name, params, expected, alone in _variants():
-        res = run_all(Context(params, scenario_values(params)))
-        assert not res.failures, (name, res.failures)
-        offered = {c.id: c.remedy for c in res.checks if c.remedy is not None}
-        assert set(offered) == expected, (name, sorted(offered))
-        for remedy in {repr(offered[i]): offered[i] for i in sorted(alone)}.values():    # each distinct one once
-            out.append((name, params, remedy, sorted(i for i in alone if offered[i] == remedy)))
-        if len({repr(r) for r in offered.values()}) > 1:
-            out.append((f"{name}, all together", params, _merge(offered[i] for i in sorted(offered)), sorted(offered)))
-    return out
+    params, expected, alone = VARIANTS[name]
+    res = run_all(Context(params, scenario_values(params)))
+    assert not res.failures, (name, res.failures)
+    offered = {c.id: c.remedy for c in res.checks if c.remedy is not None}
+    assert set(offered) == expected, (name, sorted(offered))
+    out = [(remedy, tuple(sorted(i for i in alone if offered[i] == remedy)))
+           for remedy in {repr(offered[i]): offered[i] for i in sorted(alone)}.values()]   # each distinct one once
+    if len({repr(r) for r in offered.values()}) > 1:
+        out.append((_merge(offered[i] for i in sorted(offered)), tuple(sorted(offered))))
+    return tuple(out)
 
 
-REMEDIES = _remedies()
-
-
-@pytest.mark.parametrize("name, params, remedy, ids", REMEDIES,
-                         ids=[f"{n}: {r or 'as is'}" for n, _, r, _ in REMEDIES])
-def test_remedy_keeps_the_loop_bounded_and_tracking(name, params, remedy, ids):
+@pytest.mark.parametrize("name", sorted(VARIANTS))
+def test_remedy_keeps_the_loop_bounded_and_tracking(name):
+    """Each remedy of the variant alone (and all together) runs to the horizon and tracks within |A|."""
     from derivation.remedy import apply_remedy
     from derivation.scenario import scenario_values
     from simulation.metrics import errors
     from simulation.sil import run_sil
-    fixed = apply_remedy(params, remedy)
-    scenario_values(fixed)                                  # still a design that applies (eta > 0)
-    run = run_sil(fixed, "double", "linear", horizon=fixed.simulation.horizon)
-    assert run["stopped"] is None, (name, remedy, ids, run["stopped"])
-    e1, _ = errors(fixed, run)
-    late = run["t"] >= fixed.simulation.horizon / 2
-    tol = abs(fixed.reference.amplitude) or abs(fixed.initial.x1)
-    worst = float(np.max(np.abs(e1[late])))
-    assert worst < tol, (name, remedy, ids, worst, tol)
+    params = VARIANTS[name][0]
+    for remedy, ids in _remedies(name):
+        fixed = apply_remedy(params, remedy)
+        scenario_values(fixed)                                  # still a design that applies (eta > 0)
+        run = run_sil(fixed, "double", "linear", horizon=fixed.simulation.horizon)
+        assert run["stopped"] is None, (name, remedy, ids, run["stopped"])
+        e1, _ = errors(fixed, run)
+        late = run["t"] >= fixed.simulation.horizon / 2
+        tol = abs(fixed.reference.amplitude) or abs(fixed.initial.x1)
+        worst = float(np.max(np.abs(e1[late])))
+        assert worst < tol, (name, remedy, ids, worst, tol)
 
 
 def test_remedies_are_json_and_apply(tmp_path):
@@ -106,15 +109,17 @@ def test_remedies_are_json_and_apply(tmp_path):
     import json
     from derivation.params import ParamsError
     from derivation.remedy import apply_remedy
-    for _, params, remedy, _ in REMEDIES:
-        assert json.loads(json.dumps(remedy)) == remedy
-        apply_remedy(params, remedy)
+    for name, (params, _, _) in VARIANTS.items():
+        for remedy, _ in _remedies(name):
+            assert json.loads(json.dumps(remedy)) == remedy
+            apply_remedy(params, remedy)
     with pytest.raises(ParamsError):
-        apply_remedy(REMEDIES[0][1], {"actuator": {"no_such_key": 1}})
+        apply_remedy(VARIANTS["paper"][0], {"actuator": {"no_such_key": 1}})
 
 
 def test_no_remedy_recommends_the_diverging_clamp():
     """The earlier report's corrected form for the paper's start, 'saturate |v| <= u_max', diverges in the loop
     (e1 of thousands of rad): no check of the paper's file recommends saturate = true any more."""
-    for name, _, remedy, _ in REMEDIES:
-        assert remedy.get("actuator", {}).get("saturate") is not True, name
+    for name in VARIANTS:
+        for remedy, _ in _remedies(name):
+            assert remedy.get("actuator", {}).get("saturate") is not True, name
