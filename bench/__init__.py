@@ -21,7 +21,7 @@ closed_loop  the params file's horizon at its rate 1/ts: the SIL loop (generated
 tools        wall time of `python -m codegen` and `python -m derivation` on the same params file.
 m4           instructions per step on the emulated Cortex-M4 (firmware/ PIL harness), or what the
              firmware report of the same params file says (--quick).
-cost_floor   issue 12's goals: the M4F instructions per step against 150, and generated/baseline
+cost_floor   the cost-floor goals: the M4F instructions per step against 150, and generated/baseline
              instruction ratios on x86 and the M4F against 1.05.
 campaign     the fault campaign at 10^4 and 10^5 scenarios (short horizon, stated): scenarios per second
              per core and peak RSS of client and workers (bench/campaign_scale.py; not with --quick).
@@ -29,7 +29,7 @@ campaign     the fault campaign at 10^4 and 10^5 scenarios (short horizon, state
 The generated C is the tree of the params file (codegen.emit.tree_for: generated/ for
 params/paper.toml, build/<stem>/ for any other file); every number of the scenario comes from it.
 
-The generated step and the baselines have the set-gains API (issue 12 item 8): the gains are
+The generated step and the baselines have the set-gains API: the gains are
 validated and their constants precomputed once, by pam_ftc_set_gains / bl_set_gains before the
 records are stepped, and the step (what is counted and timed) checks only what changes per sample.
 The targets of that item: <= 150 M4F instructions per step (median, full per-sample contract) and
@@ -126,7 +126,7 @@ def targets(step: dict | None, loop: dict | None) -> list[dict]:
 
 
 def cost_floor(step: dict | None, m4: dict) -> dict:
-    """Issue 12 item 8 in one place: the M4F instructions per step of the generated single build
+    """The cost floor in one place: the M4F instructions per step of the generated single build
     against 150, and generated / baseline on x86 (Ir, ns) and on the M4F (icount) against 1.05."""
     out = {"goal_m4_instructions": GOAL_M4_INSTRUCTIONS, "goal_ratio": GOAL_RATIO}
     if step:
@@ -215,7 +215,7 @@ def run(params, quick: bool = False, calls: int | None = None, repeats: int | No
         result["closed_loop"] = (bench_closed_loop(params, work, horizon, 2 if quick else 3, trees)
                                  if "closed_loop" in sections else None)
         result["tools"] = bench_tools(params, 1 if quick else 3) if "tools" in sections else None
-        from .campaign_scale import SCALES, bench_campaign       # issue 13 item 4; skipped by --quick
+        from .campaign_scale import SCALES, bench_campaign       # the campaign at scale; skipped by --quick
         result["campaign"] = (bench_campaign(params, campaign_scales or SCALES)
                               if "campaign" in sections and not quick else None)
     finally:

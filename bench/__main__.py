@@ -101,8 +101,8 @@ def tools_table(tools: dict) -> list[str]:
 
 
 def cost_floor_lines(cf: dict) -> list[str]:
-    """Issue 12 item 8 (API at the cost floor) in a few lines: M4F count and the three ratios."""
-    lines = [f"Cost floor (issue 12 item 8; goals: <= {cf['goal_m4_instructions']:.0f} M4F instructions per step, "
+    """The API at the cost floor in a few lines: M4F count and the three ratios."""
+    lines = [f"Cost floor (goals: <= {cf['goal_m4_instructions']:.0f} M4F instructions per step, "
              f"generated/baseline <= {cf['goal_ratio']})"]
     m = cf.get("m4f_single")
     if m and m.get("instructions_baseline") is not None:

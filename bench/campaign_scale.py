@@ -1,4 +1,4 @@
-"""The campaign at scale (issue 13 item 4): scenarios per second per core and peak memory against
+"""The campaign at scale: scenarios per second per core and peak memory against
 the number of scenarios, from real `python -m simulation.campaign` runs.
 
 Each scale is one run, in a subprocess, of one variant (paper regressor, the paper's robust term,

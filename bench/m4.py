@@ -58,8 +58,8 @@ def m4_section(report: Path, params=None) -> dict:
             "note": None if sections else "no key matching instr|icount|cycle found"}
 
 
-GOAL_M4_INSTRUCTIONS = 150.0   # issue 12 item 8: per step, median, full per-sample contract
-GOAL_RATIO = 1.05              # issue 12 item 8: generated / hand-written baseline, x86 and M4
+GOAL_M4_INSTRUCTIONS = 150.0   # per step, median, full per-sample contract (CMSIS-DSP's cost with our validation)
+GOAL_RATIO = 1.05              # generated / hand-written baseline, x86 and M4: the generator costs at most 5 %
 
 
 def shim_source(name: str, entry: str, out: Path, generated: Path) -> Path:

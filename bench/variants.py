@@ -26,7 +26,7 @@ class Variant:
     set_gains: str = "pam_ftc_set_gains"   # api kind: the call that sets the gains, once, untimed
 
 
-# Dropped with the set-gains API (issue 12 item 8): the "gen_*_core" variants, which called the
+# Dropped with the set-gains API: the "gen_*_core" variants, which called the
 # generated file's static pam_ftc_core (its numeric core without any check). The generated step now
 # prints its tanh-free block once, inside pam_ftc_step, and has no separate core to call; what a
 # sample validates is down to one ready test and one isfinite of a sum, so "the generated arithmetic

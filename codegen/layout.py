@@ -56,7 +56,7 @@ STEP_INPUTS = [*INPUT, *STATE, *GAINS]
 STEP_OUTPUTS = [*OUTPUT, *(Member(m.name + "_next", m.size, m.unit, m.equation, "value after one sample")
                            for m in STATE)]
 
-# Compile-time constants of a step variant (issue 11): extra inputs of the CasADi step, printed as
+# Compile-time constants of a step variant (robust 'sampled', saturate): extra inputs of the CasADi step, printed as
 # macros of the generated header, present only in the variants that use them.
 CONSTANTS = [
     Member("input_gain_max", 1, "1/(V*s^2)", "20, sampled",

@@ -1,4 +1,4 @@
-"""A referee's pass over the text (issue 14 item 3) and the tightest Theorem 1 bound (item 5).
+"""A referee's pass over the text, beyond the equations, and the tightest Theorem 1 bound the proof supports.
 
 Each finding is one check with its evidence: the quoted sentence, and what SymPy or the toolkit's
 own run computes. The prose about the figures is compared with the toolkit's continuous-time run
@@ -495,7 +495,7 @@ def referee_references(ctx: Context):
 
 
 # ---------------------------------------------------------------------------------------------
-# Issue 14 item 5: the tightest Theorem 1 bound
+# The tightest Theorem 1 bound (derivation/tight_bound.py), as a check
 
 def _units_numbers(ctx: Context, fn) -> str:
     """fn(params, values) under the other units reading of the paper's file, for holds_for."""

@@ -1,4 +1,4 @@
-"""All-or-nothing outputs (issue 13): a run builds its whole set of files in a staging folder beside
+"""All-or-nothing outputs: a run builds its whole set of files in a staging folder beside
 the output, then publishes it, under a lock, so that a kill at any instant leaves the old set or the new one.
 
     with publishing(parent, ["c", "c_f32"], tool="python -m codegen") as stage:

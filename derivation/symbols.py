@@ -49,7 +49,7 @@ v_a, v_r = sp.symbols("v_a v_r", real=True)
 p_hat = sp.Matrix(sp.symbols(r"\hat{p}_1:4", real=True))
 g_hat = sp.Matrix(sp.symbols(r"\hat{\mathcal{G}}_1:5", real=True))
 
-# Issue 11: the sampled loop's robust term and the valve limits
-input_gain_max = sp.Symbol("b", positive=True)       # b = rho_bar*omega2 >= rho(t)*omega2, the input gain's bound
+# The sampled loop's robust term (widened width) and the valve limits: compile-time constants of the step
+input_gain_max = sp.Symbol("b", positive=True)       # b >= rho(t)*d(x2')/du over the operating range (derivation/input_gain.py)
 eps_w = sp.Symbol(r"\varepsilon_w", nonnegative=True)  # cap of the widening of eq (20)'s width, V*rad/s
 u_max = sp.Symbol("u_{max}", positive=True)          # admissible |u|: both valve voltages in range, V

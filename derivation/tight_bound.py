@@ -1,4 +1,4 @@
-"""Theorem 1's tightest bound (23) that the proof supports, for a params file (issue 14 item 5).
+"""Theorem 1's tightest bound (23) that the proof supports, for a params file.
 
 The bound lim sup |s| <= sqrt(2 eta mu2/mu1) rests on two choices the proof leaves open:
 

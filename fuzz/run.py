@@ -115,7 +115,7 @@ def fuzz_one(args, build_name: str) -> dict:
     precision = precision_of(src)
     if not re.search(r"\bint\s+pam_ftc_set_gains\s*\(", (src / "pam_ftc.h").read_text()):
         raise RunError(f"{src / 'pam_ftc.h'} has no pam_ftc_set_gains: it predates the API the harness "
-                       f"calls (issue 12); regenerate it")
+                       f"calls (set_gains, validated once); regenerate it")
     variant = variant_of(src)
     bdir = args.build_dir.resolve()
     bdir.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""make prove: Frama-C proofs over both generated builds' API (issue 13, item 5).
+"""make prove: Frama-C proofs over both generated builds' API.
 
 For each build folder (generated/c = double, generated/c_f32 = single) Eva and WP prove, for every
 content of the controller's state, gains and inputs (valid, separated pointers, IEEE semantics:

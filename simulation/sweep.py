@@ -1,4 +1,4 @@
-"""The sampled loop across sample rates and robust-term variants (issue 11's table and figure).
+"""The sampled loop across sample rates and robust-term variants (a table and a figure).
 
 For rates around the file's own (its ts divided by RATE_FACTORS) and for both robust terms
 (`robust = "paper"`: eq (20) with width eps_v; `"sampled"`: the width widened with the loop's gain),

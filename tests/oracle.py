@@ -13,7 +13,7 @@ Corrections used (report.md, "Errata"):
   * (20) tanh, not tan, in the robust term
   * (13)/(27) optional regressor [e2, x1, yd_ddot] ("reference") besides the printed [e2, x1, 1]
 
-Issue 11's variants, from the design of the sampled loop and the valve limits (not from the toolkit):
+The step's variants, from the design of the sampled loop and the valve limits (not from the toolkit):
   * robust "sampled": (20) with the width eps_s = eps_v + min(2 ts b (G_hat^T w)^2, eps_w), where
     b = rho_bar * max of the input gain of (1)-(4) over the operating angles (variant_constants),
     rho_bar = max(1, rho_inf, rho_inf + rho_amp) bounding rho

@@ -1,4 +1,4 @@
-"""The C API's stated rules (issue 13 item 6), each tested against the generated builds.
+"""The C API's stated rules (the header's and the README's), each tested against the generated builds.
 
 - tanh's guard: an overflowing dividend s*G_hat^T w (huge eps_v and huge G_hat) is PAM_FTC_ERR_RANGE,
   not an OK step whose tanh saw +-inf; when the dividend is finite the step is accurate.

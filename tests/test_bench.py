@@ -110,7 +110,7 @@ def test_baseline_has_the_generated_bits(runs):
 
 
 def test_cost_floor_x86(runs):
-    """Issue 12 item 8 on x86-64: the generated step costs at most 1.05 x the hand-written baseline
+    """On x86-64: the generated step costs at most 1.05 x the hand-written baseline
     with the same contract and API, in callgrind instructions (deterministic; ns are reported only)."""
     full = runs[0]
     cf = full["cost_floor"]
@@ -120,7 +120,7 @@ def test_cost_floor_x86(runs):
         assert x["ir_ratio"] <= 1.05, (prec, x)
     met = {t["target"]: t["met"] for t in full["targets"]}
     assert met["gen_single instructions <= 1.05 x baseline_single (x86-64, callgrind Ir)"] is True
-    assert "Cost floor (issue 12 item 8" in runs[2]
+    assert "Cost floor (goals: <= 150 M4F instructions per step" in runs[2]
 
 
 def test_callgrind_is_deterministic(runs):
@@ -165,7 +165,7 @@ def test_tools_m4_targets(runs):
 
 
 def test_cost_floor_m4(tmp_path, paper_params):
-    """Issue 12 item 8 on the emulated Cortex-M4F: the generated single build's step, with the gains
+    """On the emulated Cortex-M4F: the generated single build's step, with the gains
     set once and the full per-sample contract, takes at most 150 instructions (QEMU icount, median
     over the closed-loop sequence); the baseline is measured the same way and the ratio reported."""
     from bench import Trees, bench_m4, cost_floor, m4_targets

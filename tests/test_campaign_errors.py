@@ -1,4 +1,4 @@
-"""Every operator mistake of issue 13 (point 3) is one paragraph on stderr and a documented exit code,
+"""Every operator mistake of a campaign is one paragraph on stderr and a documented exit code,
 never a traceback, and nothing is written. Each case is a real process (the exit status the shell
 sees); they run side by side. The cluster's failures are in test_campaign_cluster.py."""
 from __future__ import annotations

@@ -21,7 +21,7 @@ from codegen.layout import GAINS, STEP_INPUTS, STEP_OUTPUTS, step_constants
 from derivation.control_law import adaptation_on, controller_step as sym_step, controller_step_program, saturation
 
 VARIANTS = [(r, d) for r in ("paper", "reference") for d in ("euler", "exact")]
-# issue 11: robust 'paper' | 'sampled' x saturate, on every regressor and discretization
+# the step variants: robust 'paper' | 'sampled' x saturate, on every regressor and discretization
 VARIANTS11 = [(r, d, rob, sat) for r, d in VARIANTS for rob in ("paper", "sampled") for sat in (False, True)
               if (rob, sat) != ("paper", False)]
 N_IN = sum(m.size for m in STEP_INPUTS)

@@ -35,7 +35,7 @@ FORBIDDEN_CALLS = {"malloc", "calloc", "realloc", "free", "printf", "fprintf", "
 # small initialised/zero data on some targets (G g S s).
 DATA_TYPES = set("DdBbCGgSs")
 # libm symbols the single build may reference: none. tanh, expm1, sqrt, |x|, min and max are its own
-# (pam_ftc_tanhf, ...), so it links without libm under any flags (issue 12)
+# (pam_ftc_tanhf, ...), so it links without libm under any flags
 FLOAT_LIBM: set[str] = set()
 VARIANT_FLOAT_LIBM: set[str] = set()
 DOUBLE_LIBM = {"tanh", "sqrt", "fabs", "exp", "expm1", "pow", "log", "log1p", "sin", "cos",

@@ -107,7 +107,7 @@ def test_rk4_step(paper_params):
 @pytest.mark.parametrize("robust,saturate", [("sampled", False), ("paper", True), ("sampled", True)])
 @pytest.mark.parametrize("discretization", ["euler", "exact"])
 def test_step_variants_match_sympy(robust, saturate, discretization):
-    """Issue 11's variants: the CasADi step (from the program) against derivation's flat controller_step,
+    """The step variants: the CasADi step (from the program) against derivation's flat controller_step,
     lambdified; b, eps_w, u_max as the step's further inputs. (lambdify rebuilds Abs(v) <= u_max and
     Min/Max of v slowly, so the switch sigma enters as a symbol evaluated from law.v, and the limit of
     v = min(max(law.v, -u_max), u_max) is applied to the lambdified law.v.)"""

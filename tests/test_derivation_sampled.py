@@ -1,4 +1,4 @@
-"""The sampled loop (issue 11): its checks hold for both shipped params files, the numbers of the
+"""The sampled loop: its checks hold for both shipped params files, the numbers of the
 paper's file, and the condition's prediction of the chattering window along a SIL run."""
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from conftest import PAPER, ROOT, mutate_params
 FESTO = ROOT / "params" / "festo-dmsp20-elbow.toml"
 LABELS = ("Sampled loop", "Lemma 1 (eps_s)", "Theorem 1 (continuous-time law with width eps_s)")
 ASSUMPTIONS = 2    # p_hat's e2 feedback and the slope at s = 0 (sech^2 <= 1)
-COUNT = 20         # 15 of issue 11, the input gain (2), the thresholds, one sample in V2, the noise gain
+COUNT = 20         # 15 of the sampled step's design, the input gain (2), the thresholds, one sample in V2, the noise gain
 # findings about the file's numbers, not about the derivation: (5)'s omega2 understates (1)-(4)'s input gain
 # (c1 > 0), and the paper's width eps_v lets the x2-noise gain exceed 1/(2 ts b)
 FINDINGS = {"paper": {"sampled_input_gain:1", "sampled_noise_gain:0"}, "festo": {"sampled_input_gain:1"}}

@@ -1,5 +1,5 @@
 """The report follows the params file: the paper's Section 5 errata only for the paper's file,
-every scenario check and the units table from the file's own numbers (issue 10)."""
+every scenario check and the units table from the file's own numbers."""
 from __future__ import annotations
 
 import json
@@ -101,7 +101,7 @@ def test_realizable_sentence_only_on_failure(tmp_path):
 def test_paper_keeps_its_printed_errata(own):
     ctx, checks = own
     # the paper's 66 printed claims, 9 valve-limit checks (the valves' reach, the clamp over the fault range and
-    # what the clamp does to the proof added) and 15 of the sampled loop (issue 11)
+    # what the clamp does to the proof added) and 15 of the sampled loop
     assert len(checks) == 90
     assert sum(c.equation == "Actuator" for c in checks) == 9
     s5 = {c.claim: c for c in checks if c.equation == "Section 5"}

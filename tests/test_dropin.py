@@ -1,4 +1,4 @@
-"""The generated C as a firmware engineer meets it (issue 12): their flags, their linker, their dialect.
+"""The generated C as a firmware engineer meets it: their flags, their linker, their dialect.
 
 - The single build links with no libm under any flags (-ffreestanding, gnu17 without
   -fno-math-errno, -O0/-Os/-O2; x86 and Cortex-M3 soft float, M4F hard and softfp), with the same bits.

@@ -132,7 +132,7 @@ def matrix_rows(report) -> dict:
 
 
 def test_matrix_has_a_row_per_configuration(built):
-    """`make firmware` measures every configuration of issue 12 item 5 and prints the table."""
+    """`make firmware` measures every configuration of the target matrix and prints the table."""
     from firmware.matrix import CONFIGS
     p, out, report = built
     assert p.returncode == 0, p.stdout + p.stderr
@@ -357,7 +357,7 @@ def test_pil_painted_stack_matches_build(built, pil_run):
     assert p["pil"]["stack_painted_bytes"] <= b["build"]["stack"]["disassembly"]["bytes"]
 
 
-# ---------------------------------------------------------------- contraction (issue 12 item 2) --
+# ---------------------------------------------------------------- contraction (FMA) -------------
 
 def test_pil_reports_the_host_default_builds_difference(pil_run):
     """make pil also builds the controller with the compiler's defaults (gnu17: -ffp-contract=fast)
@@ -610,7 +610,7 @@ def test_help_documents_params_and_exit_codes():
         assert p.returncode == 0 and "--params" in p.stdout and "exit status" in p.stdout
 
 
-# ---------------------------------------------------------------- issue 11 variant ----------
+# ---------------------------------------------------------------- a step variant -----------
 
 def test_pil_sampled_saturated_bit_identical(tmp_path):
     """robust "sampled" + saturate = true on the paper's file: the variant's float C on the M4 is bit

@@ -104,7 +104,7 @@ def test_fuzz_reports_a_contract_violation(tmp_path):
     assert all(Path(f).is_relative_to(tmp_path) for f in r["findings"]), r
 
 
-# Deliberate violations of the set_gains / ready contract (issue 12 item 8), each a wrapper around
+# Deliberate violations of the set_gains / ready contract, each a wrapper around
 # the real function renamed NAME_orig: the fuzzer must report every one.
 API_BUGS = {
     "set_gains_resets_estimates": ("pam_ftc_set_gains", """
@@ -264,7 +264,7 @@ def test_sil_under_asan_ubsan(tmp_path, precision):
 
 
 # ---------------------------------------------------------------------------------------------
-# (a') issue 11: the fuzzer over a robust "sampled" + saturated tree
+# (a') the fuzzer over a robust "sampled" + saturated tree
 # ---------------------------------------------------------------------------------------------
 
 def sampled_saturated_tree(tmp_path: Path) -> Path:
@@ -329,7 +329,7 @@ def test_fuzz_reports_a_command_beyond_the_valve_limit(tmp_path):
 def test_variant_single_build_symbols(robust, saturate, tmp_path):
     """The float build of each issue-11 variant, -O0 and -O2 under the strict flags: no heap, no
     stdio, no writable file-scope data, and no libm beyond test_codegen_c's FLOAT_LIBM and
-    VARIANT_FLOAT_LIBM (both empty since issue 12: min and max are the file's own pam_ftc_fminf
+    VARIANT_FLOAT_LIBM (both empty: min and max are the file's own pam_ftc_fminf
     for the sampled width or the limit, pam_ftc_fmaxf for the limit)."""
     from conftest import mutate_params
     from codegen.emit import render_tree, write_tree

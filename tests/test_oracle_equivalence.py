@@ -28,7 +28,7 @@ from derivation.params import load_params
 from simulation.metrics import chattering, single_settled_s
 from simulation.sil import run_sil
 from test_codegen_equivalence import random_inputs
-from test_variants_issue11 import random_inputs as random_inputs_11
+from test_step_variants import random_inputs as random_inputs_11
 
 PRM = oracle.load(PAPER)
 GAIN_NAMES = ("lambda_s", "gamma0", "gamma1", "gamma2", "h1", "h2", "eps_v", "ts")
@@ -225,7 +225,7 @@ def test_sil_single_within_tolerance(paper_runs):
         assert np.max(np.abs(np.asarray(single[key])[late] - np.asarray(sil[key])[late])) <= 1e-4, key
 
 
-# ---- issue 11: robust 'paper' | 'sampled' x saturate false | true ---------------------------------
+# ---- step variants: robust 'paper' | 'sampled' x saturate false | true------------------------------
 
 VARIANTS_11 = [("paper", False), ("sampled", False), ("paper", True), ("sampled", True)]
 
@@ -253,7 +253,7 @@ def variant_tree(request, tmp_path_factory):
 
 def variant_inputs(n: int, seed: int) -> np.ndarray:
     """Half wide_inputs (|v| mostly far beyond any valve limit), half near the reference with small
-    estimates (test_variants_issue11.random_inputs: |v| mostly within 0.5 V, widening capped or not)."""
+    estimates (test_step_variants.random_inputs: |v| mostly within 0.5 V, widening capped or not)."""
     return np.concatenate([wide_inputs(n // 2, seed), random_inputs_11(n - n // 2, seed + 1)])
 
 

@@ -20,7 +20,7 @@ if str(ROOT) not in sys.path:   # prove/ is not (yet) among pyproject's packages
     sys.path.insert(0, str(ROOT))
 from prove.plan import PROPS, WHY_NOT  # noqa: E402
 GENERATED = ROOT / "generated"
-# the contract items of issue 13 (a)..(e) each have at least one property per build, plus RTE
+# the contract's items (a)..(e) (prove/plan.py) each have at least one property per build, plus RTE
 ITEMS = {"RTE", "(a)", "(b)", "(c)", "(d)", "(e)"}
 
 

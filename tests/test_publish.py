@@ -1,4 +1,4 @@
-"""All-or-nothing outputs (issue 13 item 2): every writer publishes its set through derivation.publish.
+"""All-or-nothing outputs: every writer publishes its set through derivation.publish.
 
 Each writer (codegen's c/ + c_f32/, the derivation's report, simulate's figures + summaries) is
 killed at each critical instant of its publication (PAM_FTC_TEST_KILL_AT, a SIGKILL the process

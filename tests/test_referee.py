@@ -1,4 +1,4 @@
-"""The referee's pass (issue 14 item 3): each finding's verdict and evidence, recomputed here."""
+"""The referee's pass over the text: each finding's verdict and evidence, recomputed here."""
 from __future__ import annotations
 
 import json

@@ -1,4 +1,4 @@
-"""Theorem 1's tightest bound (issue 14 item 5): its value for paper.toml, below the paper's, and its
+"""Theorem 1's tightest bound: its value for paper.toml, below the paper's, and its
 derivation checked against independent minimizations."""
 from __future__ import annotations
 

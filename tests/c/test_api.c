@@ -7,7 +7,7 @@
  * Returns 0 when every check passes; otherwise prints file:line and the failed condition of the
  * first failing check to stderr and returns 1.
  *
- * Variants (issue 11) are recognised by the macros their header defines: PAM_FTC_EPS_W (robust
+ * Variants are recognised by the macros their header defines: PAM_FTC_EPS_W (robust
  * "sampled": eq (20)'s width eps_s = eps_v + min(2 ts b (G_hat^T w)^2, eps_w)) and PAM_FTC_V_MAX
  * (saturate: out->v limited to +-PAM_FTC_V_MAX, the forcing of (21)-(22) off on a saturated sample).
  *

@@ -1,4 +1,4 @@
-"""Issue 11's step variants end to end: robust 'paper' | 'sampled' x saturate false | true.
+"""The step variants end to end: robust 'paper' | 'sampled' x saturate false | true.
 
 For each variant (a params copy in tmp): the generated C compiles under the strict flags in both
 precisions; the double build computes bit for bit what the CasADi step of the same program
@@ -40,7 +40,7 @@ def _params_text(robust: str, saturate: bool, regressor: str, discretization: st
     text = mutate_params("actuator", "saturate", "true" if saturate else "false", text)
     text = mutate_params("controller", "regressor", f'"{regressor}"', text)
     text = mutate_params("controller", "discretization", f'"{discretization}"', text)
-    return mutate_params("scenario", "name", f'"issue 11 variant {robust} {saturate}"', text)
+    return mutate_params("scenario", "name", f'"step variant {robust} {saturate}"', text)
 
 
 @pytest.fixture(scope="module", params=VARIANTS, ids=IDS)
