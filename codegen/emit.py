@@ -149,7 +149,7 @@ def _constant_derivation(params: Params, constants: dict[str, float]) -> dict[st
         from derivation.sampled import input_gain_bound
         from derivation.scenario import scenario_values
         omega2 = scenario_values(params).omega2
-        out.update(rho_bar=repr(float(input_gain_bound(params, omega2)[0])), omega2=repr(float(omega2)))
+        out.update(rho_bar=repr(float(input_gain_bound(params)[0])), omega2=repr(float(omega2)))
     if "u_max" in constants:
         a, ph = params.actuator, params.physical
         out.update(u0=repr(float(ph.u0)), u_l_min=repr(float(a.u_l_min)), u_l_max=repr(float(a.u_l_max)),

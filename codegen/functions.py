@@ -67,7 +67,7 @@ def constant_values(params: Params, robust: str | None = None, saturate: bool | 
     from derivation.sampled import input_gain_bound
     values = {"eps_w": float(c.eps_w), "u_max": u_max_value(params)}
     if robust == "sampled":
-        values["input_gain_max"] = input_gain_bound(params, scenario_values(params).omega2)[1]
+        values["input_gain_max"] = input_gain_bound(params)[1]
     return [values[m.name] for m in step_constants(robust, saturate)]
 
 

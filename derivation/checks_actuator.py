@@ -148,7 +148,7 @@ def actuator_anti_windup(ctx: Context):
     decay = decay_factors(p)
     ok = all(0 < d < 1 for d in decay.values())
     from .sampled import input_gain_bound
-    remedy = None if ok else ts_remedy(p, input_gain_bound(p, ctx.values.omega2)[1])
+    remedy = None if ok else ts_remedy(p, input_gain_bound(p)[1])
     yield Check(EQ, "the sampled anti-windup decay per sample lies in (0, 1) for this file's gains",
                 "verified" if ok else "erratum",
                 f"{p.controller.discretization} discretization: p_hat x {decay['p_hat']:.6g}, G_hat x "

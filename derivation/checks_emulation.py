@@ -87,7 +87,7 @@ def eq21_22_leakage_per_sample(ctx: Context):
     euler = {name: 1 - ts * h * gm for name, h, gm in (("p_hat", g.h1, g.gamma1), ("G_hat", g.h2, g.gamma2))}
     ok = all(0 < v < 1 for v in vals.values())
     from .sampled import input_gain_bound
-    remedy = None if ok else ts_remedy(p, input_gain_bound(p, ctx.values.omega2)[1])
+    remedy = None if ok else ts_remedy(p, input_gain_bound(p)[1])
     yield Check("21-22", "(toolkit) the sampled leakage of (21)-(22) contracts without a sign flip: 0 < 1 - ts h gamma < 1 "
                 "(Euler) or 0 < e^(-ts h gamma) < 1 (exact), for p_hat and G_hat", _ok[ok],
                 f"{method}: x_hat+ = a x_hat + ..., a = {sp.sstr(factor.subs(rate, sp.Symbol('h*gamma')))} (SymPy, "

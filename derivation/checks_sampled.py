@@ -71,7 +71,7 @@ def sampled_fast_eigenvalue(ctx: Context):
     ok = is_zero(lead - lead_note) and is_zero(order0 - (1 - K_SAMPLE))
     prm, val = ctx.params, ctx.values
     g, ts = prm.gains, prm.simulation.ts
-    rho_bar, b = input_gain_bound(prm, val.omega2)
+    rho_bar, b = input_gain_bound(prm)
     loop = sampled_loop_values(prm, val)
     K = 1 / (ts * b)                                       # the boundary k = 1 at rho_bar
     first = float(series.fast.subs({K_SAMPLE: 1, S.lambda_s: g.lambda_s, TS: ts}))

@@ -101,7 +101,7 @@ def _continuous(params: Params) -> Run:
     sub = _gains(params)
     rhs_law = sp.lambdify(_INPUTS, [e.subs(sub) for e in (law.v, *law.p_hat_dot, *law.g_hat_dot, law.s, law.g_w)],
                           modules="math", cse=True)
-    _, b = input_gain_bound(params, plant.omega2)
+    _, b = input_gain_bound(params)
     g = params.gains
 
     def rhs(t: float, X: list[float]):
@@ -140,7 +140,7 @@ def _sampled(params: Params, horizon: float) -> Run:
     plant = _Plant(params)
     ctl = params.controller
     step = controller_step(ctl.regressor, ctl.discretization, ctl.robust, params.actuator.saturate)
-    _, b = input_gain_bound(params, plant.omega2)
+    _, b = input_gain_bound(params)
     sub = {**_gains(params), TS: params.simulation.ts, S.input_gain_max: b, S.eps_w: ctl.eps_w,
            S.u_max: u_max_value(params)}
     fn = sp.lambdify(_INPUTS, [e.subs(sub) for e in (step.v, step.law.s, *step.p_hat_next, *step.g_hat_next)],

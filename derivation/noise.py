@@ -78,7 +78,7 @@ def g_along_reference(params: Params, values: ScenarioValues, n: int = 4001) -> 
 def noise_numbers(params: Params, values: ScenarioValues) -> NoiseNumbers:
     from .sampled import input_gain_bound
     g, ts, c = params.gains, params.simulation.ts, params.controller
-    b = input_gain_bound(params, values.omega2)[1]
+    b = input_gain_bound(params)[1]
     p1 = values.bounds[c.regressor].p[0]
     gr = g_along_reference(params, values)
     g_cap = float(np.sqrt(c.eps_w / (2 * ts * b)))
@@ -97,7 +97,7 @@ def noise_figure(params: Params, values: ScenarioValues) -> dict[str, bytes]:
     from .sampled import input_gain_bound, sampled_loop_values
     nn = noise_numbers(params, values)
     g, ts, c = params.gains, params.simulation.ts, params.controller
-    b = input_gain_bound(params, values.omega2)[1]
+    b = input_gain_bound(params)[1]
     loop = sampled_loop_values(params, values)
     marks = [x for x in (nn.g_reference, loop.g_crit, nn.g_cap) if x]
     lo, hi = min(marks + [1.0]) / 100, max(marks + [1.0]) * 100

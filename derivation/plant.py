@@ -107,8 +107,3 @@ def reachable_angle(params: Params) -> float:
     """The largest |theta| with both eps0 +- r*theta/l0 inside [0, eps_max], rad."""
     ph = params.physical
     return min(ph.eps0, ph.eps_max - ph.eps0) * ph.l0 / ph.r
-
-
-def force_fit_vertex(c1: float, c2: float) -> float | None:
-    """The contraction where c1 eps^2 + c2 eps + c3 turns (-c2/(2 c1)), None for a linear fit."""
-    return None if c1 == 0 else -c2 / (2 * c1)

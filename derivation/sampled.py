@@ -274,16 +274,14 @@ def comparison_tail() -> sp.Expr:
 # ---------------------------------------------------------------------------------------------
 # Numbers for a params file
 
-def input_gain_bound(params: Params, omega2: float) -> tuple[float, float]:
+def input_gain_bound(params: Params) -> tuple[float, float]:
     """(rho_bar, b): rho_bar = max(1, rho_inf, rho_inf + rho_amp) bounds the file's rho(t) and the
     campaign's profiles (<= 1); b = rho_bar sup d(x2')/du, the nonlinear (1)-(4)'s input gain
     omega2 + 2 r c0 c_u c1 delta^2/J over the operating range |theta| <= theta_op
-    (derivation.input_gain). omega2 is (5)'s, the gain at theta = 0."""
-    from .input_gain import gain_coefficients, operating_range, rho_bar
-    k = gain_coefficients(params)[1]
-    ph = params.physical
-    delta = ph.r * operating_range(params).theta_op / ph.l0
-    return rho_bar(params), rho_bar(params) * (omega2 + max(k, 0.0) * delta**2)
+    (derivation.input_gain.input_gain_bound_of, the one place it is computed)."""
+    from .input_gain import input_gain_bound_of
+    rho_bar, b, _ = input_gain_bound_of(params)
+    return rho_bar, b
 
 
 def _num(expr: sp.Expr, **values: float) -> float:
@@ -369,7 +367,7 @@ def sampled_loop_values(params: Params, values: ScenarioValues) -> SampledLoop:
     """Evaluate the condition, its boundary and the sampled variant's Theorem 1 for a params file."""
     g, c = params.gains, params.controller
     ts = params.simulation.ts
-    rho_bar, b = input_gain_bound(params, values.omega2)
+    rho_bar, b = input_gain_bound(params)
     tbg = ts * b * g.gamma0
     reasons = {}
     gc = g_crit_of(ts, b, g.gamma0, g.eps_v)

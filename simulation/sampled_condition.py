@@ -78,7 +78,7 @@ def predicted_chattering(params: Params, run: dict) -> dict:
     """
     c, g, ts = params.controller, params.gains, params.simulation.ts
     omega2 = scenario_values(params).omega2
-    b = input_gain_bound(params, omega2)[1]
+    b = input_gain_bound(params)[1]
     out = {"robust": c.robust, "width": "eps_s" if c.robust == "sampled" else "eps_v", "b": b, "omega2": omega2,
            "from_s": None, "until_s": None, "samples": 0, "max_gain": None, "t_max_gain": None, "max_g_w": None,
            "sustained": {"from_s": None, "until_s": None, "samples": 0}, "valves": "u" in run}
@@ -114,7 +114,7 @@ def widened_bound(params: Params, run: dict) -> dict:
     if c.robust != "sampled" or not len(t):
         return {"available": False, "reason": "the run's robust term is not eps_s" if len(t) else "no samples"}
     values = scenario_values(params)
-    b = input_gain_bound(params, values.omega2)[1]
+    b = input_gain_bound(params)[1]
     widening = np.minimum(2 * ts * b * g_w_along(params, run) ** 2, c.eps_w)
     late = t >= t[-1] / 2
     L = float(np.max(widening[late]))
