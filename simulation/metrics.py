@@ -159,12 +159,12 @@ def contraction_use(params: Params, run: dict) -> dict:
     """The contraction ratios eps0 +- r x1/l0 (4) along a run against the muscle's [0, eps_max]: the
     range reached and the samples outside it (the force fit is not a muscle's force there)."""
     lo, hi = contraction_range(params)
-    eps1, eps2 = _contraction(params)(np.asarray(run["x1"], dtype=float))
-    eps = np.concatenate([np.atleast_1d(eps1), np.atleast_1d(eps2)]) if len(run["x1"]) else np.empty(0)
-    out = (np.atleast_1d(eps1) < lo) | (np.atleast_1d(eps1) > hi) | (np.atleast_1d(eps2) < lo) | (np.atleast_1d(eps2) > hi)
-    return {"range": [lo, hi], "reached": [float(eps.min()), float(eps.max())] if eps.size else None,
-            "outside_samples": int(np.count_nonzero(out)) if len(run["x1"]) else 0,
-            "first_outside_s": float(np.asarray(run["t"])[out][0]) if len(run["x1"]) and out.any() else None}
+    x1 = np.asarray(run["x1"], dtype=float)
+    eps = np.array([np.broadcast_to(e, x1.shape) for e in _contraction(params)(x1)])   # (2, samples)
+    outside = ((eps < lo) | (eps > hi)).any(axis=0)
+    return {"range": [lo, hi], "reached": [float(eps.min()), float(eps.max())] if x1.size else None,
+            "outside_samples": int(np.count_nonzero(outside)),
+            "first_outside_s": float(np.asarray(run["t"])[outside][0]) if outside.any() else None}
 
 
 def _contraction(params: Params):
