@@ -6,6 +6,7 @@ A single worker killed mid-run (its nanny restarts it) changes nothing."""
 from __future__ import annotations
 
 import csv
+import json
 import os
 import signal
 import socket
@@ -30,18 +31,23 @@ class Cluster:
         self.file = tmp / "scheduler.json"
         self.procs = {"scheduler": self._start("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
                                                "--scheduler-file", str(self.file))}
-        deadline = time.monotonic() + 60
-        while not self.file.exists():
-            assert time.monotonic() < deadline, "dask scheduler did not start"
-            time.sleep(0.1)
-        import json
-        self.address = json.loads(self.file.read_text())["address"]
+        self.address = self._address(time.monotonic() + 60)
         for i in range(workers):
             self.procs[f"worker{i}"] = self._start("worker", self.address, "--nthreads", "1", "--no-dashboard")
         if workers:
             from dask.distributed import Client
             with Client(self.address, timeout=30) as c:
                 c.wait_for_workers(workers, timeout=60)
+
+    def _address(self, deadline: float) -> str:
+        """The scheduler's address, once its file is complete: Dask writes the file in place, so it
+        can exist and still be empty or half-written when first seen."""
+        while True:
+            try:
+                return json.loads(self.file.read_text())["address"]
+            except (FileNotFoundError, json.JSONDecodeError, KeyError):
+                assert time.monotonic() < deadline, "dask scheduler did not start"
+                time.sleep(0.1)
 
     @staticmethod
     def _start(*args):
