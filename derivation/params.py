@@ -232,7 +232,7 @@ class Params:
     simulation: Simulation
     controller: Controller
     actuator: Actuator
-    campaign: Campaign
+    campaign: Campaign | None      # None: the file has no [campaign] section (only the campaign needs one)
     path: str
     sha256: str
 
@@ -373,6 +373,10 @@ def _coerce(key: str, value: Any, annotation: str, path: Path, single: bool) -> 
 def _section(name: str, raw: dict[str, Any], path: Path) -> Any:
     cls = _SECTIONS[name]
     table = raw.get(name)
+    if table is None and name == "actuator":
+        return Actuator(u_l_min=-math.inf, u_l_max=math.inf, saturate=False)   # no valve range
+    if table is None and name == "campaign":
+        return None
     if not isinstance(table, dict):
         raise ParamsError(f"[{name}]", table, "section missing or not a table", path)
     fields = {f.name: f for f in dataclasses.fields(cls)}
@@ -413,6 +417,8 @@ def _contraction_checks(ph: Physical, raw: dict[str, Any], path: Path) -> None:
 def _cross_checks(s: dict[str, Any], path: Path, raw_physical: dict[str, Any]) -> None:
     """Rules that relate keys of different sections."""
     fault, sim, camp, act, ph = s["fault"], s["simulation"], s["campaign"], s["actuator"], s["physical"]
+    if act.saturate and not math.isfinite(act.u_l_max - act.u_l_min):
+        raise ParamsError("actuator.saturate", True, "needs the valves' range [u_l_min, u_l_max]", path)
     if not act.u_l_min < act.u_l_max:
         raise ParamsError("actuator.u_l_min", act.u_l_min, f"must be < actuator.u_l_max = {act.u_l_max!r}", path)
     if not act.u_l_min < ph.u0 < act.u_l_max:
@@ -424,12 +430,14 @@ def _cross_checks(s: dict[str, Any], path: Path, raw_physical: dict[str, Any]) -
                           "must not exceed inf rho(t) = min(rho_inf, rho_inf + rho_amp)", path)
     if fault.phi_min > fault.phi_max:
         raise ParamsError("fault.phi_min", fault.phi_min, "must be <= fault.phi_max", path)
-    for sec, horizon in (("simulation", sim.horizon), ("campaign", camp.horizon)):
+    for sec, horizon in (("simulation", sim.horizon), ("campaign", camp.horizon if camp else sim.horizon)):
         if horizon < sim.ts:
             raise ParamsError(f"{sec}.horizon", horizon, f"must be >= simulation.ts = {sim.ts!r} (one sample)", path)
         if horizon / sim.ts > SAMPLES_MAX:
             raise ParamsError(f"{sec}.horizon", horizon, f"horizon/ts = {horizon / sim.ts:.3g} samples exceeds "
                                                          f"{SAMPLES_MAX:.0e}", path)
+    if camp is None:
+        return
     table = camp.scenarios * (math.ceil(camp.horizon / camp.phi_period) + 1)
     if "piecewise" in camp.phi_profiles and table > 25_000_000:
         raise ParamsError("campaign.phi_period", camp.phi_period, f"the 'piecewise' profile needs scenarios x "
