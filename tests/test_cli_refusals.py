@@ -71,7 +71,7 @@ BAD_FILES = [
     ("eps0 -0.1", "physical", "eps0", "-0.1", "physical.eps0 = -0.1: must satisfy 0 <= eps0 < 1"),
     ("eps0 1", "physical", "eps0", "1.0", "must satisfy 0 <= eps0 < 1"),
     ("p_hat 200000", "initial", "p_hat", BIG_LIST, "(200000 entries): must be a list of 3 numbers"),
-    ("gamma0 missing", "gains", "gamma0", None, "gains.gamma0 = (missing): missing"),
+    ("gamma0 missing", "gains", "gamma0", None, "gains.gamma0 = (missing): required (V*s/rad)"),
     ("J string", "physical", "J", '"ten"', 'physical.J = "ten": must be a number'),
     ("J bool", "physical", "J", "true", "physical.J = true: must be a number"),
     ("c1 nan", "physical", "c1", "nan", "physical.c1 = nan: must be finite"),
@@ -99,7 +99,7 @@ BAD_FILES = [
     ("valve range", "actuator", "u_l_max", "0.0", "actuator.u_l_min = 0.0: must be < actuator.u_l_max"),
     ("bias outside", "actuator", "u_l_max", "0.4", "physical.u0 = 0.5: the valves' bias must lie inside"),
     ("saturate", "actuator", "saturate", "1", "actuator.saturate = 1: must be true or false"),
-    ("length unit", "scenario", "length_unit", '"furlong"', "must be one of 'cm', 'm'"),
+    ("length unit", "scenario", "length_unit", '"furlong"', "must be one of 'm', 'cm'"),
     ("paper flag", "scenario", "paper_section5", '"yes"', "must be true or false"),
     ("empty name", "scenario", "name", '""', "must be a printable name"),
 ]
