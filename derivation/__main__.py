@@ -8,8 +8,9 @@ import sys
 from pathlib import Path
 
 from .checks import Context, run_all
-from .cli import GENERATED, check_out, default_out, guarded, load_checked
-from .params import DEFAULT_PARAMS
+from .cli import GENERATED, ROOT, STRICT_HELP, check_out, default_out, guarded, load_for_run
+from .params import DEFAULT_PARAMS, load_params
+from .template import SHIPPED_EXAMPLE, keys_table, template
 from .report import count_line, diff_against_disk, report_json, report_md, write_atomic
 from .noise import noise_figure
 from .scenario import scenario_values
@@ -26,18 +27,39 @@ def _main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog=TOOL,
         description="Derive the paper's model and proof with SymPy, check every printed claim, and write "
-                    "report.md, report.json and the figure noise_gain.png/.svg. Exit 0: every check ran (errata included); 1: a check "
+                    "report.md, report.json and the figure noise_gain.png/.svg. Plausibility warnings about the params file "
+                    "go to stderr first. Exit 0: every check ran (errata included); 1: a check "
                     "could not be evaluated; 2: the params file or an option is invalid, or the design "
-                    "does not apply (eta <= 0); 130: interrupted. On a non-zero exit nothing is written.")
-    ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: %(default)s)")
+                    "does not apply (eta <= 0); 3: --strict and plausibility warnings; 130: interrupted. On a "
+                    "non-zero exit nothing is written.")
+    ap.add_argument("--params", type=Path, default=None,
+                    help=f"params TOML file (default: {os.path.relpath(DEFAULT_PARAMS, ROOT)}; with --template: the "
+                         f"keys a new file needs, from {os.path.relpath(SHIPPED_EXAMPLE, ROOT)})")
     ap.add_argument("--out", type=Path, default=None,
                     help="output directory (default: generated/derivation for params/paper.toml, "
                          "build/<params stem>/derivation for any other file)")
     ap.add_argument("--check", action="store_true",
                     help="write nothing; exit 1 with a diff if --out's report differs from a fresh run")
     ap.add_argument("-q", "--quiet", action="store_true", help="print only the summary line")
+    ap.add_argument("--strict", action="store_true", help=STRICT_HELP)
+    ap.add_argument("--template", action="store_true",
+                    help="print a complete, commented params file to stdout and exit: every key with its unit, "
+                         "default, rule, meaning and how to find its value. With --params F: F's values, the "
+                         "keys F leaves out commented at their defaults (F annotated); without: a new file's "
+                         "required keys, from the shipped example joint")
+    ap.add_argument("--keys", action="store_true",
+                    help="print the table of every key (section, key, unit, default, rule, meaning) as Markdown "
+                         "and exit")
     args = ap.parse_args(argv)
-    params = load_checked(args.params)
+    if args.keys:
+        sys.stdout.write(keys_table())
+        return 0
+    if args.template:
+        source = args.params if args.params is not None else SHIPPED_EXAMPLE
+        shown = os.path.relpath(source) if args.params is not None else os.path.relpath(source, ROOT)
+        sys.stdout.write(template(load_params(source), shown, only_required=args.params is None))
+        return 0
+    params = load_for_run(args.params if args.params is not None else DEFAULT_PARAMS, args.strict)
     args.out = check_out(args.out if args.out is not None else default_out(params, DEFAULT_OUT, "derivation"))
     ctx = Context(params, scenario_values(params))
     outcome = run_all(ctx)

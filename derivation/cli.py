@@ -2,6 +2,7 @@
 
 - ``load_checked`` loads a params file and refuses what no target can run: besides the loader's
   rules, a design that does not apply (eta = rho_min*omega2 <= 0) and derived values that overflow.
+  ``load_for_run`` adds the plausibility warnings every CLI prints (and --strict refuses, exit 3).
 - ``default_out``: the committed reference (params/paper.toml) writes where it always did
   (generated/ or build/); any other file writes under build/<stem>/, never into generated/.
 - ``check_out`` refuses an --out that is a file or cannot be written, before anything is computed.
@@ -24,11 +25,17 @@ ROOT = Path(__file__).resolve().parent.parent
 BUILD = ROOT / "build"
 GENERATED = ROOT / "generated"
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_STRICT, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+STRICT_HELP = ("exit 3, with nothing written, when the params file draws plausibility warnings (printed to stderr "
+               "either way: an implausible design is studied, not refused, without --strict)")
 
 
 class UsageError(Exception):
     """An operator mistake (bad option, unusable --out): exit 2 with this one-line message."""
+
+
+class StrictRefusal(Exception):
+    """--strict and a finding it refuses (plausibility warnings): exit 3 with this one-line message."""
 
 
 def is_reference(params: Params) -> bool:
@@ -102,6 +109,19 @@ def load_checked(path: Path | str = DEFAULT_PARAMS) -> Params:
     return params
 
 
+def load_for_run(path: Path | str, strict: bool = False) -> Params:
+    """load_checked, then the plausibility block on stderr (derivation/plausibility.py): what is physically
+    or numerically implausible about the file, one line per warning; --strict refuses the file on any."""
+    from .plausibility import block, plausibility
+    params = load_checked(path)
+    found = plausibility(params)
+    if found:
+        print(block(found), file=sys.stderr)
+    if strict and found:
+        raise StrictRefusal(f"--strict: {len(found)} plausibility warning(s) ({', '.join(w.name for w in found)})")
+    return params
+
+
 def fail(tool: str, message: str) -> None:
     text = f"{tool}: error: {message}"
     if len(text) > MESSAGE_MAX + len(tool) + 10:
@@ -119,6 +139,9 @@ def guarded(tool: str, main: Callable[[list[str] | None], int], argv: list[str] 
     except UsageError as exc:
         fail(tool, f"{exc}; nothing written")
         return EXIT_USAGE
+    except StrictRefusal as exc:
+        fail(tool, f"{exc}; nothing written")
+        return EXIT_STRICT
     except KeyboardInterrupt:
         print(f"{tool}: interrupted; outputs are either the old ones or the new ones", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -301,6 +301,13 @@ def _cross_checks(s: dict[str, Any], path: Path, raw: dict[str, Any]) -> None:
         raise ParamsError("campaign.substeps", camp.substeps, "horizon/ts*substeps exceeds 1e8 plant steps", path)
 
 
+def section_defaults(params: Params, name: str) -> Any:
+    """Section ``name`` as a file that gives it empty would load (every key at its default), beside
+    ``params``' other sections: what an absent optional section's keys would be."""
+    loaded = {n: getattr(params, n) for n in SECTIONS}
+    return _section(name, {name: {}}, loaded, Path(params.path), [])
+
+
 def load_params(path: Path | str = DEFAULT_PARAMS) -> Params:
     """Read and validate a params TOML file; raise ParamsError on the first violation."""
     path = Path(path)

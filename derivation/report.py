@@ -3,11 +3,13 @@ from __future__ import annotations
 
 import difflib
 import json
+import math
 from collections import Counter
 from pathlib import Path
 
 from .checks import STATUSES, Check, Context
-from .params import Params
+from .params import Params, unit_text
+from .schema import SECTIONS, keys_of
 from .sampled import sampled_loop_values
 from .scenario import ScenarioValues
 from .report_sections import (emulation_section, feasibility_section, feasibility_values, noise_values,
@@ -74,32 +76,50 @@ def value_unit(key: str, regressor: str) -> str:
     """The unit of a values entry as the report prints it (p's depends on the regressor)."""
     return P_UNITS[regressor] if key == "p" else VALUE_DOCS[key][2]
 
-# Units of the parameters that do not depend on the file's length unit.
-_UNITS_FIXED = [
-    ("c_u", "V/V"), ("u0", "V"), ("eps0", "1"),
-    ("lambda_s", "1/s"), ("gamma0", "V s/rad"),
-    ("gamma1, gamma2", "per entry: estimate unit per (s x unit of s x signal), so that V2 adds V rad^2"),
-    ("h1, h2", "per entry: 1/(s gamma) (h gamma is a rate in 1/s)"),
-    ("eps_v", "V rad/s (the scale of s G_hat^T w in (20))"),
-    ("x1, x2", "rad, rad/s"), ("ts, horizon", "s"), ("phi", "V"), ("rho, rho_min", "1"),
-]
-
-
 def units(params: Params) -> list[tuple[str, str]]:
-    """Units of every parameter in the params file's unit set (scenario.length_unit)."""
+    """The unit of every key with one (derivation/schema.py), in the file's length unit. With lengths in cm
+    the force fit's and the pressure's units are only those of the file's own set (the paper prints none)."""
     sc = params.scenario
-    if sc.length_unit == "m":
-        physical = [("c0", "Pa/V (pressure per volt)"), ("c1, c2, c3", "N/Pa = m^2 (force per pressure)"),
-                    ("c4", "N"), ("b_v", "N m s/rad = kg m^2/s (so that b_v/J is 1/s)"), ("J", "kg m^2"),
-                    ("r, l0", "m")]
-    else:
-        unset = "unit not printed" if sc.paper_section5 else "in the file's unit set, lengths in cm"
-        physical = [("c0", f"pressure per volt ({unset})"), ("c1, c2, c3", f"force per pressure ({unset})"),
-                    ("c4", f"force ({unset})"), ("b_v", "kg cm^2/s (so that b_v/J is 1/s)"),
-                    ("J", "kg cm^2" + (" (printed 'Kg.cm')" if sc.paper_section5 else "")), ("r, l0", "cm")]
-    order = ["c0", "c1, c2, c3", "c4", "c_u", "b_v", "J", "r, l0"]
-    rows = dict(physical + _UNITS_FIXED)
-    return [(k, rows[k]) for k in order] + [(k, u) for k, u in _UNITS_FIXED if k not in order]
+    unset = "unit not printed" if sc.paper_section5 else "in the file's unit set, lengths in cm"
+    in_cm = {"c0": f"pressure per volt ({unset})", "c1": f"force per pressure ({unset})",
+             "c2": f"force per pressure ({unset})", "c3": f"force per pressure ({unset})", "c4": f"force ({unset})"}
+    rows = []
+    for name, cls in SECTIONS.items():
+        for fname, (k, _) in keys_of(cls).items():
+            if k.unit == "-":
+                continue
+            text = in_cm[fname] if name == "physical" and sc.length_unit != "m" and fname in in_cm \
+                else unit_text(k.unit, sc.length_unit)
+            rows.append((f"{name}.{fname}", text))
+    return rows
+
+
+def defaults_section(params: Params) -> list[str]:
+    """One line per key the file leaves out: the value this run used, and where it came from."""
+    lines = ["", "## Defaults used", ""]
+    if not params.defaults:
+        return lines + ["The file gives every key; no default was used."]
+    lines += [f"The file leaves out {len(params.defaults)} key(s) (`python -m derivation --template --params F` "
+              "shows each with its meaning); this run used:", ""]
+    return lines + [f"- {line}" for line in default_lines(params)]
+
+
+def default_lines(params: Params) -> list[str]:
+    """"used default KEY = VALUE (where from)", one per defaulted key (report, summaries)."""
+    from .template import literal
+    out = []
+    for k, v, why in params.defaults:
+        if why.startswith("none"):
+            out.append(f"used default {k} = {why}")
+        else:
+            out.append(f"used default {k} = {literal(v)}" + ("" if why == "default" else f" ({why})"))
+    return out
+
+
+def defaults_json(params: Params) -> list[dict]:
+    from .template import literal
+    return [{"key": k, "value": None if why.startswith("none") else literal(v), "from": why}
+            for k, v, why in params.defaults]
 
 
 def _bound_dict(b) -> dict:
@@ -127,8 +147,24 @@ def report_json(ctx: Context, checks: list[Check]) -> str:
     doc = {"checks": [{"id": c.id, "equation": c.equation, "claim": c.claim, "status": c.status, "detail": c.detail,
                        "paper": c.paper, "derived": c.derived, "corrected": c.corrected,
                        "assumption": c.assumption, "holds_for": c.holds_for, "remedy": c.remedy} for c in checks],
-           "values": values_dict(ctx)}
+           "values": values_dict(ctx), "defaults_used": defaults_json(ctx.params),
+           "plausibility": [{"name": w.name, "keys": list(w.keys), "text": w.text} for w in _plausibility(ctx)]}
     return json.dumps(doc, indent=2, ensure_ascii=True) + "\n"
+
+
+def _plausibility(ctx: Context) -> list:
+    from .plausibility import plausibility
+    return plausibility(ctx.params, ctx.values)
+
+
+def plausibility_section(ctx: Context) -> list[str]:
+    """The warnings every CLI prints before a run (derivation/plausibility.py), for the report's reader."""
+    found = _plausibility(ctx)
+    lines = ["", "## Plausibility", ""]
+    if not found:
+        return lines + ["No plausibility warning: the file's numbers pass every check of derivation/plausibility.py."]
+    lines += [f"{len(found)} warning(s), not errors (`--strict` makes every CLI exit 3 on them):", ""]
+    return lines + [f"- {w.text}" for w in found]
 
 
 def _fmt(x) -> str:
@@ -335,6 +371,7 @@ def report_md(ctx: Context, checks: list[Check]) -> str:
             lines.append(f"  - rests on: {c.assumption}" + (f"; holds for: {c.holds_for}" if c.holds_for else ""))
         if c.remedy is not None:
             lines.append(f"  - remedy: {remedy_text(c)}")
+    lines += plausibility_section(ctx) + defaults_section(ctx.params)
     lines += ["", "## Units", "", "| parameter | unit |", "|---|---|"]
     lines += [f"| {k} | {_cell(u)} |" for k, u in units(ctx.params)]
     return "\n".join(lines) + "\n"

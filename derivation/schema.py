@@ -35,6 +35,7 @@ class Derived:
     text: str
     value: Callable[[dict[str, Any], str], Any]    # (sections loaded so far, the file's stem) -> value;
     # the section's own keys read so far are under "_this"
+    shown: bool = True    # False: the template shows no value (it depends on the file's name)
 
 
 @dataclass(frozen=True)
@@ -87,7 +88,7 @@ def _check(doc: str, ok: Callable[[Any], bool], message: str | None = None) -> R
 
 POSITIVE = _check("> 0", lambda v: v > 0)
 NONNEGATIVE = _check(">= 0", lambda v: v >= 0)
-SEED = _check("an integer in [0, 2^64 - 1]", lambda v: 0 <= v <= SEED_MAX)
+SEED = _check("in [0, 2^64 - 1]", lambda v: 0 <= v <= SEED_MAX, "must be an integer in [0, 2^64 - 1]")
 FRACTION = _check("0 < x <= 1", lambda v: 0 < v <= 1)
 
 
@@ -125,11 +126,11 @@ TUNE = "Start from the shipped joint's value, then check the report's sampled-lo
 class Scenario:
     """[scenario]: what the file describes (optional section)."""
     name: str = key("-", "A name for figure titles, summaries and the report.", "Any name for your joint.",
-                    default=Derived("the file's name without .toml", lambda s, stem: stem), rule=NAME)
+                    default=Derived("the file's name without .toml", lambda s, stem: stem, shown=False), rule=NAME)
     paper_section5: bool = key("-", "True only for the paper's Section 5 file: its printed claims are then checked "
                                "against these numbers.", "Leave false for your own joint.", default=False)
-    length_unit: str = key("-", "The unit of every length ({L} in this table): r, l0, and the lengths in c1..c3, "
-                           "b_v and J.", "Use m (SI) unless you copy a set printed in cm.", default="m",
+    length_unit: str = key("-", "The unit of every length: r, l0, and the length in the units of "
+                           "c1..c3, b_v and J.", "Use m (SI) unless you copy a set printed in cm.", default="m",
                            rule=one_of(*LENGTH_UNITS))
 
 
