@@ -24,7 +24,8 @@ m4           instructions per step on the emulated Cortex-M4 (firmware/ PIL harn
 cost_floor   the cost-floor goals: the M4F instructions per step against 150, and generated/baseline
              instruction ratios on x86 and the M4F against 1.05.
 campaign     the fault campaign at 10^4 and 10^5 scenarios (short horizon, stated): scenarios per second
-             per core and peak RSS of client and workers (bench/campaign_scale.py; not with --quick).
+             per core and peak RSS of client and workers (bench/campaign_scale.py; not with --quick, and
+             skipped, with one line saying so, for a file without [campaign]).
 
 The generated C is the tree of the params file (codegen.emit.tree_for: generated/ for
 params/paper.toml, build/<stem>/ for any other file); every number of the scenario comes from it.
@@ -216,8 +217,10 @@ def run(params, quick: bool = False, calls: int | None = None, repeats: int | No
                                  if "closed_loop" in sections else None)
         result["tools"] = bench_tools(params, 1 if quick else 3) if "tools" in sections else None
         from .campaign_scale import SCALES, bench_campaign       # the campaign at scale; skipped by --quick
-        result["campaign"] = (bench_campaign(params, campaign_scales or SCALES)
-                              if "campaign" in sections and not quick else None)
+        at_scale = "campaign" in sections and not quick
+        if at_scale and params.campaign is None:                 # the campaign needs [campaign]; the rest runs
+            at_scale, result["campaign_skipped"] = False, f"{Path(params.path).name} has no [campaign] section"
+        result["campaign"] = bench_campaign(params, campaign_scales or SCALES) if at_scale else None
     finally:
         if not keep:
             shutil.rmtree(work, ignore_errors=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import concurrent.futures
 import hashlib
 import json
+import math
 import time
 from pathlib import Path
 
@@ -166,7 +167,8 @@ def bench_step(params, work: Path, calls: int, repeats: int, trees: Trees) -> di
         "baseline": "baseline_double",
         "law": {"params": dict(zip(LAW_KEYS, law(params))), "baselines": dict(zip(LAW_KEYS, BASELINE_LAW)),
                 "params_label": file_law, "baselines_label": base_law, "baselines_apply": baselines_apply,
-                "oracle": dict(zip(LAW_KEYS, o_law)), "constants": o_const,
+                "oracle": dict(zip(LAW_KEYS, o_law)),     # u_max is inf without [actuator]: null in the JSON
+                "constants": {k: x if math.isfinite(x) else None for k, x in o_const.items()},
                 "saturated_records": saturated},
         "records": rec_desc, "n_contract_cases": int(len(case_out["gen_double"])),
         "compiler": {"cc": _cc(), "cflags": list(CFLAGS), "ldflags": list(LDFLAGS), "libs": list(LIBS)},

@@ -9,9 +9,11 @@ the structs, validation and documentation around it from codegen/layout.py.
 from __future__ import annotations
 
 import dataclasses
+import decimal
 import hashlib
 import re
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 
 import casadi as ca
@@ -19,6 +21,7 @@ import jinja2
 import numpy as np
 
 from derivation.params import Params
+from derivation.plant import NO_VALVE_RANGE, valve_range_declared
 
 from . import portable_math as pm
 from .certify import CertificationError, check_constants, describe, step_certificate
@@ -119,8 +122,8 @@ def context(params: Params, precision: str) -> dict:
         "constants": [{"m": m, "macro": MACROS[m.name], "value": prec.literal(constants[m.name]),
                        "exact": constants[m.name]} for m in CONSTANTS if m.name in constants],
         "constant_value": {name: prec.literal(x) for name, x in constants.items()},
-        "valve": [{"m": m, "macro": VALVE_MACROS[m.name], "value": macro_literal(prec, x)}
-                  for m, x in zip(VALVE, valve_values(params))],
+        "valve": [{"m": m, "macro": VALVE_MACROS[m.name], "value": valve_literal(prec, x)}
+                  for m, x in zip(valve_members(params, prec), valve_values(params, prec))],
         **_constant_derivation(params, constants),
         "gains": [{"m": m, "default": prec.literal(gain_values[m.name])} for m in GAINS],
         "state": [{"m": m, "init": [prec.literal(x) for x in getattr(params.initial, m.name)]} for m in STATE],
@@ -157,11 +160,47 @@ def _constant_derivation(params: Params, constants: dict[str, float]) -> dict[st
     return out
 
 
-def valve_values(params: Params) -> list[float]:
-    """The valves' constants of eqs (2)-(3) in layout.VALVE order: u0, c_u, u_l_min, u_l_max."""
+def largest_finite(prec: Precision) -> float:
+    """The precision's largest finite magnitude: DBL_MAX in the double build, FLT_MAX in the single."""
+    return float(np.finfo(np.float64 if prec.ctype == "double" else np.float32).max)
+
+
+def valve_values(params: Params, prec: Precision) -> list[float]:
+    """The valves' constants of eqs (2)-(3) in layout.VALVE order: u0, c_u, u_l_min, u_l_max. Without a
+    valve range ([actuator] absent) the limits are -MAX and MAX of the precision (largest_finite): no
+    finite voltage lies beyond them, so pam_ftc_valve_voltages limits none."""
     ph, a = params.physical, params.actuator
     values = {"u0": ph.u0, "c_u": ph.c_u, "u_l_min": a.u_l_min, "u_l_max": a.u_l_max}
+    if not valve_range_declared(params):
+        values.update(u_l_min=-largest_finite(prec), u_l_max=largest_finite(prec))
     return [float(values[m.name]) for m in VALVE]
+
+
+def valve_members(params: Params, prec: Precision) -> list[Member]:
+    """layout.VALVE, with the limits' meaning saying so when the file declares no valve range."""
+    if valve_range_declared(params):
+        return list(VALVE)
+    name = "DBL_MAX" if prec.ctype == "double" else "FLT_MAX"
+    bound = {"u_l_min": f"-{name}", "u_l_max": name}
+    meaning = f"{NO_VALVE_RANGE}: rounds to {{}}, which limits no finite voltage"
+    return [dataclasses.replace(m, meaning=meaning.format(bound[m.name])) if m.name in bound else m for m in VALVE]
+
+
+def valve_literal(prec: Precision, x: float) -> str:
+    """macro_literal of a valve constant; for the no-range bound +-MAX (largest_finite) the shortest
+    literal that C rounds to it and whose exact decimal value lies at or beyond it, so that a reader of
+    exact reals (ACSL, the language of prove/) also finds every finite voltage inside the range."""
+    if abs(x) != largest_finite(prec):
+        return macro_literal(prec, x)
+    single = prec.ctype == "float"
+    # round to nearest gives MAX below the midpoint of MAX and 2^maxexp (exact rationals)
+    overflow = (Fraction(abs(x)) + 2 ** int(np.finfo(np.float32 if single else np.float64).maxexp)) / 2
+    for digits in range(1, 18):
+        text = f"{decimal.Context(prec=digits, rounding=decimal.ROUND_CEILING).plus(decimal.Decimal(abs(x))):e}"
+        if Fraction(text) < overflow:
+            text += "f" if single else ""
+            return f"(-{text})" if x < 0 else text
+    raise ValueError(f"no {prec.name} literal rounds to {x!r}")   # unreachable: 17 digits name any double
 
 
 def macro_literal(prec: Precision, x: float) -> str:

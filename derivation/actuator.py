@@ -17,6 +17,9 @@
   a heuristic: it keeps the estimates bounded, and gives no closed-loop stability guarantee (on a
   saturated sample s p~^T phi and |s| G~^T w are no longer cancelled and V1' gains
   (rho omega2/eta) s (sat(v) - v); checks_actuator derives both).
+- A file without [actuator] declares no valve range (derivation.plant.valve_range_declared): u_max and
+  the reach are then unbounded, no limit is checked, and only the needs (what a range would have to
+  give) are computed.
 """
 from __future__ import annotations
 

@@ -9,8 +9,11 @@ from . import symbols as S
 from .actuator import (admissible_u_max, decay_factors, eq21_22_while_saturated, fault_extremes, feasibility,
                        start_command, u_l_max, u_l_min)
 from .checks import Check, Context, check, is_zero  # noqa: F401
+from .plant import NO_VALVE_RANGE, valve_range_declared
 from .remedy import apply_remedy, start_on_reference, ts_remedy
 from .sensitivity import start_note, valve_note
+
+NOT_CHECKED = f"{NO_VALVE_RANGE}, so the valve limits are not checked"
 
 EQ = "Actuator"
 
@@ -30,9 +33,15 @@ def actuator_admissible_command(ctx: Context):
     derived = admissible_u_max()
     expected = {sp.expand((S.u0 - u_l_min) / S.c_u), sp.expand((u_l_max - S.u0) / S.c_u)}
     ok = isinstance(derived, sp.Min) and {sp.expand(a) for a in derived.args} == expected
+    claim = ("u_l = u0 + c_u u and u_r = u0 - c_u u stay in [u_l_min, u_l_max] iff |u| <= u_max "
+             "= min(u0 - u_l_min, u_l_max - u0)/c_u")
+    if not valve_range_declared(p):
+        yield Check(EQ, claim, "verified" if ok else "erratum",
+                    f"solving the four bounds of (2)-(3) for u; {NOT_CHECKED} (u_max is not bounded)", "",
+                    rf"u_{{max}} = {sp.latex(derived)}", corrected="" if ok else sp.latex(derived))
+        return
     f = feasibility(p, ctx.values.omega1, ctx.values.omega2, 0.0)
-    yield Check(EQ, "u_l = u0 + c_u u and u_r = u0 - c_u u stay in [u_l_min, u_l_max] iff |u| <= u_max "
-                "= min(u0 - u_l_min, u_l_max - u0)/c_u", "verified" if ok else "erratum",
+    yield Check(EQ, claim, "verified" if ok else "erratum",
                 f"solving the four bounds of (2)-(3) for u; with this file's u0 = {p.physical.u0:.6g} V, c_u = "
                 f"{p.physical.c_u:.6g} and the range [{p.actuator.u_l_min:.6g}, {p.actuator.u_l_max:.6g}] V: "
                 f"u_max = {f.u_max:.6g} V", "", rf"u_{{max}} = {sp.latex(derived)} = {f.u_max:.4g}\ \mathrm{{V}}",
@@ -53,6 +62,9 @@ def actuator_feasibility(ctx: Context):
     p, val = ctx.params, ctx.values
     s0, v0, u_start = start_command(p, val.phi)
     f = feasibility(p, val.omega1, val.omega2, u_start)
+    if not valve_range_declared(p):
+        yield from _needs_without_range(p, f, s0, v0)
+        return
     m = f.margins
     where, a, ph = _where(p), p.actuator, p.physical
     wide = 2 * ph.u0 - a.u_l_min      # u_l_max beyond which the lower valve bound sets u_max
@@ -113,6 +125,35 @@ def actuator_feasibility(ctx: Context):
                     rf"\text{{saturate = false: the valves' reach }} {f.reach:.4g} \geq \max|u_{{ff}}| = {f.u_ff_max:.4g}"
                     if unclamp else r"\text{no clamp reaches it: the reference is beyond the valves' reach (above)}"),
                 remedy=None if f.clamp_ok or not unclamp else {"actuator": {"saturate": False}})
+
+
+def _needs_without_range(p, f, s0: float, v0: float):
+    """actuator_feasibility's four checks for a file without [actuator]: no limit to check them against,
+    so each says so and gives what a valve range would have to provide (holds_for), computed."""
+    ph = p.physical
+    u_max = "u_max = min(u0 - u_l_min, u_l_max - u0)/c_u"
+    phis = (p.fault.phi_min, p.fault.phi_max)
+    start_need = max(abs(start_command(p, phi)[2]) for phi in phis)
+    rows = [(f"{_whose(p)} keeps both valves inside their range (linear: u_a = u, so (7) holds): max |u_ff| <= u_max",
+             f"tracking y_d exactly needs |u| up to {f.u_ff_max:.4g} V", r"\max|u_{ff}| \leq u_{max}",
+             rf"\max|u_{{ff}}| = {f.u_ff_max:.4g}", f"a valve range with {u_max} >= {f.u_ff_max:.4g} V"),
+            (f"{_where(p)} starts within the valve limits: |u(0)| <= u_max",
+             f"s(0) = {s0:.6g}, v(0) = {v0:.6g}, u(0) = rho(0) v(0) + phi = {f.u0_start:.6g} V",
+             r"|u(0)| \leq u_{max}", rf"|u(0)| = {abs(f.u0_start):.4g}",
+             f"a valve range with {u_max} >= {start_need:.6g} V (every phi in [{phis[0]:.6g}, {phis[1]:.6g}])"),
+            (f"{_whose(p)} is within the valves' reach (necessary for tracking in any loop): "
+             "max |u_ff| <= (u_l_max - u_l_min)/(2 c_u)", f"the reference needs |u_a| up to {f.u_ff_max:.4g} V",
+             r"\max|u_{ff}| \leq (u_{l,max} - u_{l,min})/(2c_u)", rf"\max|u_{{ff}}| = {f.u_ff_max:.4g}",
+             f"a valve range with u_l_max - u_l_min >= 2 c_u max |u_ff| = {2 * ph.c_u * f.u_ff_max:.6g} V"),
+            ("with the clamp |v| <= u_max (saturate = true, not this file's setting), u = rho v + phi reaches the "
+             "reference's command under every fault in range: (max |u_ff| + max |phi|)/rho_min <= u_max",
+             f"the clamp needs a valve range (saturate = true is refused without one); it would have to allow |v| = "
+             f"{f.clamp_need:.4g} V", r"(\max|u_{ff}| + \max|\phi|)/\rho_{\min} \leq u_{max}",
+             rf"(\max|u_{{ff}}| + \max|\phi|)/\rho_{{\min}} = {f.clamp_need:.4g}",
+             f"a valve range with {u_max} >= {f.clamp_need:.4g} V")]
+    for claim, need, printed, derived, holds in rows:
+        yield Check(EQ, claim, "assumption", f"{NOT_CHECKED}: {need}", printed, derived,
+                    assumption=NO_VALVE_RANGE, holds_for=holds)
 
 
 def saturated_v2_dot_excess() -> tuple[sp.Expr, sp.Expr]:

@@ -20,6 +20,7 @@ from .closed_loop import chattering, continuous_run, sampled_run
 from .control_law import control_law
 from .lyapunov import eq27_V2, lemma1_kappa
 from .model import eq4_forces, eq5_linearize, eq5_printed
+from .plant import NO_VALVE_RANGE, valve_range_declared
 from .scenario import eq14_lambdas_of, physical_subs, scenario_values, theorem1_s_bound
 from .tight_bound import (bracket_excess, envelope_identities, tight_bound, weighted_reduces_to_derived,
                           young_identity)
@@ -118,6 +119,11 @@ def _neighbourhood(ctx: Context, run):
         corrected="" if ok else rf"\max|e_1| = {e1m:.4g}")
 
 
+def _valve_text(p) -> str:
+    """The valves' admissible |u| for the prose checks, or that the file declares no valve range."""
+    return f"the valves' |u| <= {u_max_value(p):.4g} V" if valve_range_declared(p) else NO_VALVE_RANGE
+
+
 def _smooth_input(ctx: Context, run):
     p = ctx.params
     law_tanh, law_tan = control_law(p.controller.regressor), control_law(p.controller.regressor, robust="tan")
@@ -136,7 +142,7 @@ def _smooth_input(ctx: Context, run):
         "where v_a = 0 or x = 0 (|v_a| and ||x|| in w). With (20) as printed (tan) it has poles at s G_hat^T w/eps_v = "
         f"pi/2 + k pi{' (tan among its atoms)' if has_tan else ''}. In {_run_label(p)}: max |v| = "
         f"{run.max_abs('v', 0, p.simulation.horizon):.4g} V over the run and {run.max_abs('v', half, p.simulation.horizon):.4g} V "
-        f"on [{half:g}, {p.simulation.horizon:g}] s against the valves' |u| <= {u_max_value(p):.4g} V; the firmware step "
+        f"on [{half:g}, {p.simulation.horizon:g}] s against {_valve_text(p)}; the firmware step "
         f"at ts = {p.simulation.ts:g} s (robust = \"{p.controller.robust}\") chatters (v alternating in sign, jumps > 1 V) "
         f"on {where} of its first {SAMPLED_WINDOW:g} s, up to |v| = {samp.max_abs('v', 0, SAMPLED_WINDOW):.4g} V",
         r"v(t) \text{ smooth and continuous}", r"v \in C^0 \text{ (tanh, continuous time)}",

@@ -8,11 +8,11 @@ The sampled loop's b bounds rho * d(x2')/du over the operating range and the fau
     b = rho_bar * sup_{|theta| <= theta_op} d(x2')/du,   rho_bar = max(1, rho_inf, rho_inf + rho_amp),
     theta_op = min(A + x1_start, theta_reach),
 
-A the largest reference amplitude the file runs (its own and the campaign's), x1_start the largest
-start it allows (initial.x1 and the campaign's x1_0 range), theta_reach the angle where a contraction
-ratio eps0 +- r theta/l0 leaves [0, eps_max] (derivation.plant.reachable_angle: (4) describes no
-muscle beyond). With a valve at its limit the limited muscle's term drops out of d(x2')/du, so the
-unlimited chain gives the supremum.
+A the largest reference amplitude the file runs (its own and, with a [campaign], the campaign's),
+x1_start the largest start it allows (initial.x1 and, with a [campaign], the campaign's x1_0 range),
+theta_reach the angle where a contraction ratio eps0 +- r theta/l0 leaves [0, eps_max]
+(derivation.plant.reachable_angle: (4) describes no muscle beyond). With a valve at its limit the
+limited muscle's term drops out of d(x2')/du, so the unlimited chain gives the supremum.
 """
 from __future__ import annotations
 
@@ -57,8 +57,8 @@ def rho_bar(params: Params) -> float:
 @dataclass(frozen=True)
 class OperatingRange:
     """|theta| <= theta_op (rad): the angles the file's runs are assumed to stay within."""
-    amplitude: float      # the largest reference amplitude (file and campaign), rad
-    start: float          # the largest |x1(0)| (file and campaign), rad
+    amplitude: float      # the largest reference amplitude (file, and campaign if any), rad
+    start: float          # the largest |x1(0)| (file, and campaign if any), rad
     reach: float          # the reachable angle, rad
     theta_op: float       # min(amplitude + start, reach), rad
 
@@ -69,10 +69,12 @@ class OperatingRange:
 
 
 def operating_range(params: Params) -> OperatingRange:
-    """The file's operating range of theta for the input-gain bound (module docstring)."""
+    """The file's operating range of theta for the input-gain bound (module docstring): its own reference
+    amplitude and x1(0), widened by the campaign's amplitude and x1_0 ranges when it has a [campaign]."""
     c = params.campaign
-    amp = max(abs(params.reference.amplitude), *(abs(a) for a in c.amplitude))
-    start = max(abs(params.initial.x1), *(abs(x) for x in c.x1_0))
+    amps = (params.reference.amplitude, *(c.amplitude if c is not None else ()))
+    starts = (params.initial.x1, *(c.x1_0 if c is not None else ()))
+    amp, start = max(abs(a) for a in amps), max(abs(x) for x in starts)
     reach = reachable_angle(params)
     return OperatingRange(amp, start, reach, min(amp + start, reach))
 

@@ -12,8 +12,12 @@ runs, the campaign kernel, bench and the figures all translate these expressions
 - Viscous friction b_v is physics: (5) lumps it into d_s = -(b_v/J)*x2 - d/J. A file's
   [disturbance] describes the external part, so the plant's d_s gains -(b_v/J)*x2, unless the file
   declares ``includes_damping = true`` (its d_s is the paper's lumped d_s, as Section 5 reads).
+- A file without [actuator] declares no valve range: the loader gives (-inf, inf), and every consumer
+  leaves the valve limit out (valve_range_declared), which is the paper's own unlimited model.
 """
 from __future__ import annotations
+
+import math
 
 import sympy as sp
 
@@ -25,8 +29,11 @@ u_l1, u_l2 = sp.symbols("u_l1 u_l2", real=True)   # the two valve voltages after
 
 
 def valve_limit(x: sp.Expr, lo: float | sp.Expr, hi: float | sp.Expr) -> sp.Expr:
-    """A valve voltage limited to its range [lo, hi] (min(max(x, lo), hi))."""
-    return sp.Min(sp.Max(x, lo), hi)
+    """A valve voltage limited to its range [lo, hi] (min(max(x, lo), hi)); an infinite bound (a file
+    without [actuator]) is no limit and leaves no term, so every translation (CasADi, C) is unclipped."""
+    lo, hi = sp.sympify(lo), sp.sympify(hi)
+    low = x if lo == -sp.oo else sp.Max(x, lo)
+    return low if hi == sp.oo else sp.Min(low, hi)
 
 
 def eq2_3_limited_voltages(u: sp.Expr, lo, hi) -> tuple[sp.Expr, sp.Expr]:
@@ -67,9 +74,17 @@ def plant_d_s(params: Params, external: sp.Expr) -> sp.Expr:
     return external + damping_in_d_s(params)
 
 
+NO_VALVE_RANGE = "no valve range declared ([actuator] absent)"   # how every consumer says it
+
+
 def valve_range(params: Params) -> tuple[float, float]:
-    """The valves' physical range [u_l_min, u_l_max] of [actuator], V."""
+    """The valves' physical range [u_l_min, u_l_max] of [actuator], V ((-inf, inf) without [actuator])."""
     return params.actuator.u_l_min, params.actuator.u_l_max
+
+
+def valve_range_declared(params: Params) -> bool:
+    """True when the file has an [actuator] range; False when the valves have no limits to apply."""
+    return all(math.isfinite(x) for x in valve_range(params))
 
 
 def plant_x2_dot(params: Params, plant: str, u: sp.Expr, external: sp.Expr, omega1: float,

@@ -9,7 +9,7 @@ from .actuator import fault_extremes, feasibility, start_command
 from .checks import Check, Context
 from .input_gain import operating_range
 from .noise import FIGURE, noise_numbers
-from .plant import damping_rate, reachable_angle
+from .plant import NO_VALVE_RANGE, damping_rate, reachable_angle, valve_range_declared
 from .sensitivity import eps0_interval, fmt_set
 
 
@@ -33,9 +33,10 @@ def feasibility_values(ctx: Context) -> dict:
     p, val = ctx.params, ctx.values
     f = feasibility(p, val.omega1, val.omega2, start_command(p, val.phi)[2])
     rho_min, phi_abs = fault_extremes(p)
-    return {"u_ff_max": f.u_ff_max, "u_max": f.u_max, "reach": f.reach, "clamp_need": f.clamp_need,
-            "u_start": f.u0_start, "rho_min": rho_min, "phi_abs_max": phi_abs, "saturate": p.actuator.saturate,
-            "margins": f.margins}
+    declared = valve_range_declared(p)       # without [actuator] there is no limit: limits and margins are null
+    return {"u_ff_max": f.u_ff_max, "u_max": f.u_max if declared else None, "reach": f.reach if declared else None,
+            "clamp_need": f.clamp_need, "u_start": f.u0_start, "rho_min": rho_min, "phi_abs_max": phi_abs,
+            "saturate": p.actuator.saturate, "margins": {k: x if declared else None for k, x in f.margins.items()}}
 
 
 def noise_values(ctx: Context) -> dict:
@@ -71,11 +72,17 @@ def feasibility_section(fv: dict) -> list[str]:
             ("clamp on v (saturate = true)", "(max abs(u_ff) + max abs(phi))/rho_min", fv["clamp_need"], "u_max",
              fv["u_max"], m["clamp"]),
             ("start", "abs(u(0))", abs(fv["u_start"]), "u_max", fv["u_max"], m["start"])]
+    worst = (f"worst case over the fault range rho >= rho_min = {fv['rho_min']:.6g}, |phi| <= "
+             f"{fv['phi_abs_max']:.6g} V for the clamp")
+    head = ["| limit | need | need [V] | limit | limit [V] | margin [V] |", "|---|---|---|---|---|---|"]
+    if fv["u_max"] is None:          # a file without [actuator]: the needs only, no limit to hold them against
+        return ["", "## Feasibility within the valves", "",
+                f"What the reference needs ({worst}): this file has {NO_VALVE_RANGE}, so the valve limits are not "
+                "checked and no margin is given; a valve range must give at least the need.", "", *head,
+                *(f"| {a} | {b} | {c:.4g} | {d} | none declared | not checked |" for a, b, c, d, _, _ in rows)]
     out = ["", "## Feasibility within the valves", "",
-           "What the reference needs against each limit (worst case over the fault range rho >= rho_min = "
-           f"{fv['rho_min']:.6g}, |phi| <= {fv['phi_abs_max']:.6g} V for the clamp); margin = limit - need, < 0: "
-           f"it does not fit. This file: saturate = {'true' if fv['saturate'] else 'false'}.", "",
-           "| limit | need | need [V] | limit | limit [V] | margin [V] |", "|---|---|---|---|---|---|"]
+           f"What the reference needs against each limit ({worst}); margin = limit - need, < 0: "
+           f"it does not fit. This file: saturate = {'true' if fv['saturate'] else 'false'}.", "", *head]
     out += [f"| {a} | {b} | {c:.4g} | {d} | {e:.4g} | {f:.4g} |" for a, b, c, d, e, f in rows]
     if m["reach"] < 0:
         out += ["", "**The file's reference cannot be tracked within its valves**: it needs more than the valves' "

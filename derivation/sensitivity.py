@@ -223,15 +223,19 @@ def sensitivity_values(params: Params) -> dict | None:
     if not params.scenario.paper_section5:
         return None
     from .actuator import u_max_value
+    from .plant import NO_VALVE_RANGE, valve_range_declared
     u_max = u_max_value(params)
+    declared = valve_range_declared(params)      # without [actuator]: u_max null, fits/fails not checked
     adm = admissible_eps0(params)
     valve = []
     for units in UNIT_READINGS:
         for dist in DISTURBANCE_READINGS:
             vr = valve_range(params, u_max, dist, units)
-            valve.append({"units": units, "disturbance": dist, "u_ff_max": vr.u_ff_at_file, "u_max": u_max,
-                          "thresholds": list(vr.thresholds), "fits": fmt_set(vr.fits, "none"),
-                          "fails": fmt_set(vr.fails, "none")})
+            unchecked = f"not checked ({NO_VALVE_RANGE})"
+            valve.append({"units": units, "disturbance": dist, "u_ff_max": vr.u_ff_at_file,
+                          "u_max": u_max if declared else None, "thresholds": list(vr.thresholds),
+                          "fits": fmt_set(vr.fits, "none") if declared else unchecked,
+                          "fails": fmt_set(vr.fails, "none") if declared else unchecked})
     rows = [{"label": label, **dataclasses.asdict(theorem1_numbers(params, e, units))}
             for units in UNIT_READINGS for label, e in eps0_points(params)]
     return {"eps0": params.physical.eps0, "eps0_admissible": fmt_set(adm), "regressor": params.controller.regressor,

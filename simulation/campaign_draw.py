@@ -21,7 +21,16 @@ import math
 
 import numpy as np
 
-from derivation.params import PHI_PROFILES, RHO_PROFILES
+from derivation.params import PHI_PROFILES, RHO_PROFILES, ParamsError
+
+
+def require_campaign(params):
+    """The params, refused (ParamsError: one line, exit 2, nothing written) when the file has no
+    [campaign] section, the only source of the campaign's scenarios; every other tool runs without one."""
+    if params.campaign is None:
+        raise ParamsError("[campaign]", None, "the campaign draws its scenarios from a [campaign] section; add one "
+                                              "(python -m derivation --template shows every key)", params.path)
+    return params
 
 
 @dataclasses.dataclass(frozen=True)

@@ -32,7 +32,8 @@ from distributed import WorkerPlugin
 from derivation import symbols as S
 from derivation.model import eq2_3_valve_voltages, eq4_contraction_ratios
 from derivation.params import PHI_PROFILES, RHO_PROFILES, load_params
-from derivation.plant import contraction_range, damping_rate, faulty_command, plant_x2_dot, valve_range
+from derivation.plant import (contraction_range, damping_rate, faulty_command, plant_x2_dot, valve_range,
+                              valve_range_declared)
 from derivation.scenario import (eq14_lambdas_of, physical_subs, scenario_values, section5_disturbance,
                                  theorem1_s_bound)
 
@@ -126,15 +127,17 @@ def limits_function(params) -> ca.Function:
     """What the kernel records at each sample instant t_k, as an SX Function (x1, v, rho, phi) ->
     (u, valve_limited, contraction_outside), from the derivation: the command u = rho v + phi the valves
     receive (6); 1 when a valve voltage u0 +- c_u u (2)-(3) is at or beyond a limit of [u_l_min, u_l_max]
-    (the limited voltage is its bound, as simulation.metrics.valve_use counts), else 0; 1 when a
-    contraction ratio eps0 +- r x1/l0 (4) lies outside [0, eps_max] (derivation.plant.contraction_range)."""
+    (the limited voltage is its bound, as simulation.metrics.valve_use counts), else 0 (always 0 without
+    [actuator]); 1 when a contraction ratio eps0 +- r x1/l0 (4) lies outside [0, eps_max]
+    (derivation.plant.contraction_range)."""
     from codegen.bridge import Translator
     rho, phi = _plant_symbols()[:2]
     sub = physical_subs(params)
     u = faulty_command(S.v, rho, phi)
     lo, hi = valve_range(params)
     volts = [x.subs(sub) for x in eq2_3_valve_voltages(u)]
-    at_limit = sp.Or(*[rel for x in volts for rel in (x <= lo, x >= hi)])
+    # a file without [actuator] has no valve limit: no relation, so valve_limited is the constant 0
+    at_limit = sp.Or(*[rel for x in volts for rel in (x <= lo, x >= hi)]) if valve_range_declared(params) else sp.false
     e_lo, e_hi = contraction_range(params)
     eps = [e.subs(sub) for e in eq4_contraction_ratios(S.x1)]
     outside = sp.Or(*[rel for e in eps for rel in (e < e_lo, e > e_hi)])

@@ -14,6 +14,7 @@ import numpy as np
 from tqdm import tqdm
 
 from .campaign_cluster import session, stream
+from .campaign_draw import require_campaign
 from .campaign_io import COLUMNS, CsvStream, checkpoint
 from .campaign_kernel import ParamsBlob, prepare, run_scenarios, setup, share
 from .campaign_summary import Tally, label
@@ -99,7 +100,7 @@ def run_campaign(params_path: Path, regressor: str, n: int | None = None, worker
     """Draw, batch, run on Dask, gather; returns the column arrays sorted by scenario id.
     robust: the robust term of eq (20) (None: the file's)."""
     blob = ParamsBlob.read(params_path)
-    params = blob.load()
+    params = require_campaign(blob.load())
     n = params.campaign.scenarios if n is None else n
     robust = robust or params.controller.robust
     setup(blob, regressor, robust)        # compile once, here, before the workers start

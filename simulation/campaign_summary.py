@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 
+from derivation.plant import NO_VALVE_RANGE
+
 from .campaign_attribution import MIN_SCENARIOS, Attribution, attribution_md
 from .metrics import JUMP
 
@@ -148,17 +150,20 @@ def summary_md(rows: list[dict], name: str, v_max: float = math.inf, valves: tup
                eps_max: float | None = None) -> str:
     """The table of the rows (one per regressor and robust term), for each regressor run with both robust
     terms one line comparing them, and the failure attribution. v_max: the controller's clamp counted as
-    saturation (inf: none); valves: [u_l_min, u_l_max]; eps_max: the muscles' contraction limit."""
+    saturation (inf: none); valves: [u_l_min, u_l_max] ((-inf, inf): no valve range); eps_max: the muscles'
+    contraction limit."""
     sat = (f"|v| >= PAM_FTC_V_MAX = {v_max:.6g} V, the generated step's own clamp" if math.isfinite(v_max)
            else "not counted, [actuator] saturate = false")
     rng = f"[{valves[0]:g}, {valves[1]:g}] V" if valves is not None else "[u_l_min, u_l_max]"
+    limited = (f"valve-limited (never: {NO_VALVE_RANGE})" if valves is not None and math.isinf(valves[1] - valves[0])
+               else f"valve-limited (a valve voltage u0 +- c_u u, u = rho v + phi, at or beyond {rng}: beyond it the "
+                    "plant gets the limited voltage, whatever v was)")
     eps = f"[0, {eps_max:g}]" if eps_max is not None else "[0, eps_max]"
     lines = [f"Fault campaign of {name}: lim sup |s| against each scenario's Theorem 1 bound (23) for the "
              "continuous-time law; for the 'sampled' robust term, (23) with kappa (eps_v + eps_w) in place of "
              f"kappa eps_v in mu2 (31). {BOUND_NOTE}", "",
              f"Per scenario, at least one sample of: chattering (v reverses sign on two consecutive samples with "
-             f"jumps > {JUMP:g} V); saturating ({sat}); valve-limited (a valve voltage u0 +- c_u u, u = rho v + phi, "
-             f"at or beyond {rng}: beyond it the plant gets the limited voltage, whatever v was); contraction "
+             f"jumps > {JUMP:g} V); saturating ({sat}); {limited}; contraction "
              f"(eps0 +- r x1/l0 outside {eps}). max |u|: the largest command requested before the valves.", "",
              "| regressor | robust | scenarios | s/run | scenarios/s | chattering | saturating | valve-limited "
              "| contraction | diverged | outside (23), continuous-time bound | worst lim sup s/bound "

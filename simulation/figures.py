@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from derivation.params import Params  # noqa: E402
+from derivation.plant import NO_VALVE_RANGE, valve_range, valve_range_declared  # noqa: E402
 from derivation.scenario import phi_value, rho_of_t  # noqa: E402
 
 from .metrics import BAND, chattering, errors, rate_label  # noqa: E402
@@ -147,20 +148,25 @@ def section5_figures(params: Params, sampled: dict, continuous: dict, out: Path,
 def _valves_figure(params: Params, sampled: dict, head: str, out: Path) -> list[Path]:
     """The two valve voltages the plant got (2)-(3), their limits, and the command u = rho v + phi (6)."""
     t = sampled["t"]
-    lo, hi = params.actuator.u_l_min, params.actuator.u_l_max
+    lo, hi = valve_range(params)
+    declared = valve_range_declared(params)      # without [actuator]: no limit lines, nothing is limited
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True)
     a1.plot(t, sampled["u_l1"], lw=1.0, drawstyle="steps-post", label=r"$u_{l1} = u_0 + c_u u$ (muscle 1, pulls $\theta$ +)")
     a1.plot(t, sampled["u_l2"], lw=1.0, drawstyle="steps-post", label=r"$u_{l2} = u_0 - c_u u$ (muscle 2)")
-    for lim in (lo, hi):
-        a1.axhline(lim, ls=":", color="k")
-    a1.set(ylabel="valve voltage [V]", ylim=(lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo)),
-           title=f"Valves: voltages limited to [{lo:g}, {hi:g}] V (dotted)\n{head}")
+    if declared:
+        for lim in (lo, hi):
+            a1.axhline(lim, ls=":", color="k")
+        a1.set(ylim=(lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo)),
+               title=f"Valves: voltages limited to [{lo:g}, {hi:g}] V (dotted)\n{head}")
+    else:
+        a1.set(title=f"Valves: voltages u0 +- c_u u, {NO_VALVE_RANGE}\n{head}")
+    a1.set(ylabel="valve voltage [V]")
     a1.title.set_fontsize(9)
     a1.legend(fontsize=8, loc="upper right")
     u = np.asarray(sampled["u"])
     a2.plot(t, u, lw=1.0, drawstyle="steps-post", label=r"$u = \rho v + \phi$ requested")
-    reach = (hi - lo) / (2 * params.physical.c_u)
-    for lim in (-reach, reach):
+    reach = (hi - lo) / (2 * params.physical.c_u) if declared else 0.0
+    for lim in ((-reach, reach) if declared else ()):
         a2.axhline(lim, ls=":", color="k")
     finite = u[np.isfinite(u)]
     late = np.abs(finite[len(finite) // 10:]) if finite.size else finite
@@ -168,7 +174,8 @@ def _valves_figure(params: Params, sampled: dict, head: str, out: Path) -> list[
         a2.set(ylim=(-3 * max(late.max(), reach), 3 * max(late.max(), reach)))
         a2.text(0.01, 0.03, "early transient beyond the axis", transform=a2.transAxes, fontsize=8)
     a2.set(xlabel="time t [s]", ylabel="$u$ [V]")
-    a2.legend(fontsize=8, title=f"dotted: the valves' reach ±{reach:.3g} V", title_fontsize=8, loc="upper right")
+    a2.legend(fontsize=8, title=f"dotted: the valves' reach ±{reach:.3g} V" if declared else "no valve reach: "
+              "the plant gets u as requested", title_fontsize=8, loc="upper right")
     return _save(fig, out, "valves")
 
 

@@ -8,7 +8,7 @@ import sympy as sp
 
 from derivation.model import eq4_contraction_ratios
 from derivation.params import Params
-from derivation.plant import contraction_range, valve_range
+from derivation.plant import contraction_range, valve_range, valve_range_declared
 from derivation.scenario import physical_subs, scenario_values
 
 from .sil import reference
@@ -144,12 +144,14 @@ def default_band(params: Params) -> float:
 
 def valve_use(params: Params, run: dict) -> dict:
     """The valves along a run: samples with a valve voltage at a limit of [u_l_min, u_l_max] (a limited
-    voltage is exactly its bound), the largest |u| requested (u = rho v + phi before the valves), V."""
+    voltage is exactly its bound), the largest |u| requested (u = rho v + phi before the valves), V.
+    Without [actuator] there is no limit: range_v is None and no sample is limited."""
     lo, hi = valve_range(params)
     u1, u2 = np.asarray(run["u_l1"]), np.asarray(run["u_l2"])
-    at = (u1 <= lo) | (u1 >= hi) | (u2 <= lo) | (u2 >= hi)
+    declared = valve_range_declared(params)
+    at = ((u1 <= lo) | (u1 >= hi) | (u2 <= lo) | (u2 >= hi)) if declared else np.zeros(u1.shape, dtype=bool)
     n = int(len(u1))
-    return {"range_v": [lo, hi], "limited_samples": int(np.count_nonzero(at)), "samples": n,
+    return {"range_v": [lo, hi] if declared else None, "limited_samples": int(np.count_nonzero(at)), "samples": n,
             "limited_fraction": float(np.count_nonzero(at) / n) if n else 0.0,
             "first_limited_s": float(np.asarray(run["t"])[at][0]) if at.any() else None,
             "max_abs_u": float(np.max(np.abs(run["u"]))) if n else None}
