@@ -9,6 +9,9 @@ STAMP   := $(VENV)/.installed
 # writes generated/ (and build/); any other file writes under build/<its stem>/ and never touches generated/.
 PARAMS  ?= params/paper.toml
 REFERENCE := params/paper.toml
+# STRICT=1: every tool exits 3 (nothing written) when the params file draws plausibility warnings.
+STRICT  ?=
+ARGS    := --params $(PARAMS)$(if $(STRICT), --strict)
 
 .PHONY: all verify regenerate simulate campaign bench check-generated firmware pil fuzz cppcheck prove test system-deps clean distclean help
 
@@ -25,36 +28,36 @@ $(STAMP): pyproject.toml
 	@touch $@
 
 verify: $(STAMP)  ## derive and check every claim of the paper; write generated/derivation/ (PARAMS=F: build/<stem>/derivation/)
-	$(PY) -m derivation --params $(PARAMS)
+	$(PY) -m derivation $(ARGS)
 
 regenerate: $(STAMP)  ## generate the controller's C into generated/c and generated/c_f32 (PARAMS=F: build/<stem>/c*)
-	$(PY) -m codegen --params $(PARAMS)
+	$(PY) -m codegen $(ARGS)
 
 simulate: $(STAMP)  ## the scenario in closed loop: build/figures/, build/summary.json, summary.md (PARAMS=F: build/<stem>/)
-	$(PY) -m simulation --params $(PARAMS)
+	$(PY) -m simulation $(ARGS)
 
 campaign: $(STAMP)  ## fault campaigns on Dask: [campaign] scenarios, both regressors -> build/campaign/ (PARAMS=F: build/<stem>/campaign/)
-	$(PY) -m simulation.campaign --params $(PARAMS)
+	$(PY) -m simulation.campaign $(ARGS)
 
 bench: $(STAMP)  ## benchmarks: step instructions (callgrind) and ns/call vs baselines, closed loop, tool times -> build/bench.json
-	$(PY) -m bench --params $(PARAMS)
+	$(PY) -m bench $(ARGS)
 
 # Cortex-M4F cross build and processor-in-the-loop on QEMU (Debian: gcc-arm-none-eabi
 # libnewlib-arm-none-eabi qemu-system-arm); the commands say how to install what is missing.
 firmware: $(STAMP)  ## cross-build both precisions for the Cortex-M4F and Cortex-M3: the target matrix (sizes, stack, task stack, instructions per step) in build/firmware/report.json, printed as a table (PARAMS=F: build/<stem>/firmware/)
-	$(PY) -m firmware build --params $(PARAMS)
+	$(PY) -m firmware build $(ARGS)
 
 pil: $(STAMP)  ## processor-in-the-loop on an emulated Cortex-M4: bit-exactness, instructions per step, and the default-flags (FMA) build's measured difference
-	$(PY) -m firmware pil --params $(PARAMS)
+	$(PY) -m firmware pil $(ARGS)
 
 fuzz: $(STAMP)  ## libFuzzer over pam_ftc_step, both builds, >= 10^6 executions each (clang, libclang-rt-14-dev)
-	$(PY) fuzz/run.py --params $(PARAMS)
+	$(PY) fuzz/run.py $(ARGS)
 
 cppcheck: $(STAMP)  ## cppcheck --enable=all with the MISRA addon over the generated C (0 errors)
-	$(PY) tools/cppcheck_report.py --params $(PARAMS)
+	$(PY) tools/cppcheck_report.py $(ARGS)
 
 prove: $(STAMP)  ## Frama-C Eva + WP over both builds, every input: no run-time errors and the ACSL contract; prints N/N properties proven (exit 0 only if all)
-	$(PY) -m prove --params $(PARAMS)
+	$(PY) -m prove $(ARGS)
 
 check-generated: $(STAMP)  ## fail (with the diff) if generated/ differs from what the generators write
 	$(PY) -m derivation --quiet --check --params $(REFERENCE)

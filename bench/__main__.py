@@ -12,6 +12,7 @@ import json
 import sys
 from pathlib import Path
 
+from derivation.cli import STRICT_HELP
 from derivation.params import DEFAULT_PARAMS
 
 from . import QUICK_HORIZON, ROOT, rate, run
@@ -154,6 +155,7 @@ def _scales(text: str | None) -> tuple | None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench", description=__doc__.split("\n")[0], epilog=EPILOG)
     ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: params/paper.toml)")
+    ap.add_argument("--strict", action="store_true", help=STRICT_HELP)
     ap.add_argument("--calls", type=int, default=None,
                     help=f"timed calls per repeat of each step variant (default 1000000; --quick 20000; at most {CALLS_MAX})")
     ap.add_argument("--repeats", type=int, default=None,
@@ -173,16 +175,17 @@ def main(argv: list[str] | None = None) -> int:
                          "build/<params stem>/bench/ for another file than params/paper.toml, removed)")
     args = ap.parse_args(argv)
     sections = tuple(s.strip() for s in args.sections.split(",") if s.strip())
-    from derivation.cli import check_out, default_out, load_checked
+    from derivation.cli import announce, check_out, default_out, load_for_run
     from derivation.report import write_atomic
     out = check_args(args, sections)
     scales = _scales(args.campaign_scales)
     if args.keep_build is not None:
         check_out(args.keep_build, "--keep-build")
-    params = load_checked(args.params)
+    params = load_for_run(args.params, args.strict)
     if out is None:
         out = default_out(params, ROOT / "build" / "bench.json", "bench.json")
     check_out(out.parent, "--out's folder")
+    announce(params)
     result = run(params, quick=args.quick, calls=args.calls, repeats=args.repeats, sections=sections,
                  keep=args.keep_build, campaign_scales=scales)
     write_atomic({out: json.dumps(result, indent=1, allow_nan=False) + "\n"})
@@ -201,6 +204,8 @@ def main(argv: list[str] | None = None) -> int:
     if result.get("campaign"):
         from .campaign_scale import campaign_table
         lines += campaign_table(result["campaign"]) + [""]
+    elif result.get("campaign_skipped"):
+        lines += [f"Campaign at scale: skipped: {result['campaign_skipped']}", ""]
     lines += cost_floor_lines(result["cost_floor"])
     if result["targets"]:
         lines.append("Targets (goals, not assertions)")

@@ -6,7 +6,8 @@ import sys
 import time
 from pathlib import Path
 
-from derivation.cli import BUILD, GENERATED, UsageError, check_out, default_out, guarded, load_checked, stem
+from derivation.cli import (BUILD, GENERATED, STRICT_HELP, UsageError, announce, check_out, default_out, guarded, load_for_run,
+                            stem)
 from derivation.params import DEFAULT_PARAMS
 from derivation.report import diff_against_disk
 
@@ -42,6 +43,7 @@ def _main(argv: list[str] | None = None) -> int:
                     "failed; 2 the params file or an option is invalid, or the design does not apply "
                     "(eta <= 0); 130 interrupted.")
     ap.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="params TOML file (default: %(default)s)")
+    ap.add_argument("--strict", action="store_true", help=STRICT_HELP)
     ap.add_argument("--out", type=Path, default=None,
                     help="output tree, c/ and c_f32/ are written in it (default: generated/ for "
                          "params/paper.toml, build/<params stem>/ for any other file)")
@@ -60,12 +62,13 @@ def _main(argv: list[str] | None = None) -> int:
             check_prefix(args.prefix)
         except ValueError as exc:
             raise UsageError(str(exc)) from None
-    params = load_checked(args.params)
+    params = load_for_run(args.params, args.strict)
     if args.out is None:
         args.out = default_out(params, DEFAULT_OUT) if args.prefix is None else BUILD / stem(params) / args.prefix
     args.out = check_out(args.out)
     if args.prefix is not None and args.out.resolve() == GENERATED.resolve():
         raise UsageError("--prefix: generated/ holds the unprefixed reference build; choose another --out")
+    announce(params)
     try:
         files = render_tree(params, args.prefix)
     except Exception as exc:  # a generator bug or an untranslatable expression: say what, write nothing

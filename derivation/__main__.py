@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .checks import Context, run_all
-from .cli import GENERATED, ROOT, STRICT_HELP, check_out, default_out, guarded, load_for_run
+from .cli import GENERATED, ROOT, STRICT_HELP, announce, check_out, default_out, guarded, load_for_run
 from .params import DEFAULT_PARAMS, load_params
 from .template import SHIPPED_EXAMPLE, keys_table, template
 from .report import count_line, diff_against_disk, report_json, report_md, write_atomic
@@ -61,6 +61,7 @@ def _main(argv: list[str] | None = None) -> int:
         return 0
     params = load_for_run(args.params if args.params is not None else DEFAULT_PARAMS, args.strict)
     args.out = check_out(args.out if args.out is not None else default_out(params, DEFAULT_OUT, "derivation"))
+    announce(params)
     ctx = Context(params, scenario_values(params))
     outcome = run_all(ctx)
     if not args.quiet:

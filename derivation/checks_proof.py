@@ -8,7 +8,7 @@ import numpy as np
 import sympy as sp
 
 from . import symbols as S
-from .checks import Check, Context, check, compare, compare_bound, is_zero, tex
+from .checks import Check, Context, check, compare, compare_bound, is_zero, plain, tex
 from .control_law import control_law, eq21_22_sampled_update
 from .lyapunov import (KAPPA_PRINTED, G_vec, dot, eq13_p, eq13_p_printed, eq16_split, eq17_G_w,
                        eq24_lines, eq27_printed_lines, eq27_V2_dot_bound, eq28_29_lines, eq30_bound,

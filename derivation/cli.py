@@ -109,17 +109,30 @@ def load_checked(path: Path | str = DEFAULT_PARAMS) -> Params:
     return params
 
 
+_PENDING: dict[tuple[str, str], list] = {}     # (path, sha256) -> the warnings announce() has still to print
+
+
 def load_for_run(path: Path | str, strict: bool = False) -> Params:
-    """load_checked, then the plausibility block on stderr (derivation/plausibility.py): what is physically
-    or numerically implausible about the file, one line per warning; --strict refuses the file on any."""
+    """load_checked, then the file's plausibility warnings (derivation/plausibility.py): what is physically
+    or numerically implausible about it. --strict refuses the file on any (the block, then one error
+    line); otherwise ``announce`` prints them once the tool's own options have passed, so that an
+    operator mistake stays one line."""
     from .plausibility import block, plausibility
     params = load_checked(path)
     found = plausibility(params)
+    if strict and found:
+        print(block(found), file=sys.stderr)
+        raise StrictRefusal(f"--strict: {len(found)} plausibility warning(s) ({', '.join(w.name for w in found)})")
+    _PENDING[params.path, params.sha256] = found
+    return params
+
+
+def announce(params: Params) -> None:
+    """Print the plausibility block of a file load_for_run loaded (stderr, once; nothing when none)."""
+    from .plausibility import block
+    found = _PENDING.pop((params.path, params.sha256), None)
     if found:
         print(block(found), file=sys.stderr)
-    if strict and found:
-        raise StrictRefusal(f"--strict: {len(found)} plausibility warning(s) ({', '.join(w.name for w in found)})")
-    return params
 
 
 def fail(tool: str, message: str) -> None:

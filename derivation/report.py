@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import difflib
 import json
-import math
 from collections import Counter
 from pathlib import Path
 
@@ -90,6 +89,8 @@ def units(params: Params) -> list[tuple[str, str]]:
                 continue
             text = in_cm[fname] if name == "physical" and sc.length_unit != "m" and fname in in_cm \
                 else unit_text(k.unit, sc.length_unit)
+            if (name, fname) == ("physical", "J") and sc.paper_section5:
+                text += " (printed 'Kg.cm')"
             rows.append((f"{name}.{fname}", text))
     return rows
 
@@ -104,22 +105,22 @@ def defaults_section(params: Params) -> list[str]:
     return lines + [f"- {line}" for line in default_lines(params)]
 
 
-def default_lines(params: Params) -> list[str]:
-    """"used default KEY = VALUE (where from)", one per defaulted key (report, summaries)."""
-    from .template import literal
-    out = []
-    for k, v, why in params.defaults:
-        if why.startswith("none"):
-            out.append(f"used default {k} = {why}")
-        else:
-            out.append(f"used default {k} = {literal(v)}" + ("" if why == "default" else f" ({why})"))
-    return out
-
-
 def defaults_json(params: Params) -> list[dict]:
+    """The keys the file leaves out: {key, value as TOML spells it (null: none), where it came from}."""
     from .template import literal
     return [{"key": k, "value": None if why.startswith("none") else literal(v), "from": why}
             for k, v, why in params.defaults]
+
+
+def default_line(d: dict) -> str:
+    """"used default KEY = VALUE (where from)" for one entry of defaults_json (report, summaries)."""
+    if d["value"] is None:
+        return f"used default {d['key']} = {d['from']}"
+    return f"used default {d['key']} = {d['value']}" + ("" if d["from"] == "default" else f" ({d['from']})")
+
+
+def default_lines(params: Params) -> list[str]:
+    return [default_line(d) for d in defaults_json(params)]
 
 
 def _bound_dict(b) -> dict:

@@ -150,9 +150,9 @@ class Physical:
                     "Leave it at the default unless your fit has an offset.", default=0.0)
     c_u: float = key("V/V", "Valve voltage coefficient: u_l = u0 + c_u*u, u_r = u0 - c_u*u (eqs 2-3).",
                      "1 when the command u is added to and subtracted from the valves' bias directly.", default=1.0)
-    b_v: float = key("N*{L}*s/rad", "Viscous friction of the joint: torque per angular velocity (eq 1).",
+    b_v: float = key("N {L} s/rad", "Viscous friction of the joint: torque per angular velocity (eq 1).",
                      "A free-swing test: the velocity's decay rate times J; small for a ball-bearing joint.")
-    J: float = key("kg*{L}^2", "Moment of inertia of the joint and its load about the axis (eq 1).",
+    J: float = key("kg {L}^2", "Moment of inertia of the joint and its load about the axis (eq 1).",
                    "CAD, or the sum of m*d^2 over the link's masses at their distances d.", rule=POSITIVE)
     r: float = key("{L}", "Pulley radius: each muscle's length changes by r*theta (eq 4).",
                    "Measure the pulley or lever arm.", rule=POSITIVE)
@@ -176,7 +176,7 @@ class Gains:
     """[gains]: the controller's gains, eqs (9), (18)-(22)."""
     lambda_s: float = key("1/s", "Slope of the filtered error s = lambda_s*e1 + e2 (eq 9): e1 follows s with this corner.",
                           "A few times the reference's angular frequency, far below pi/ts. " + TUNE, rule=POSITIVE, single=True)
-    gamma0: float = key("V*s/rad", "Feedback gain on s (eq 18).",
+    gamma0: float = key("V s/rad", "Feedback gain on s (eq 18).",
                         "Keep ts*b*gamma0 <= 1/2 (b: the report's input-gain bound). " + TUNE, rule=POSITIVE, single=True)
     gamma1: float = key("per entry", "Adaptation gain of p_hat (eq 21).", TUNE, rule=POSITIVE, single=True)
     gamma2: float = key("per entry", "Adaptation gain of G_hat (eq 22).", TUNE, rule=POSITIVE, single=True)
@@ -184,7 +184,7 @@ class Gains:
                     rule=POSITIVE, single=True)
     h2: float = key("per entry", "Leakage of G_hat (eq 22): h2*gamma2 is a decay rate in 1/s.", TUNE,
                     rule=POSITIVE, single=True)
-    eps_v: float = key("V*rad/s", "Smoothing width of the robust term's tanh (eq 20).", TUNE, rule=POSITIVE,
+    eps_v: float = key("V rad/s", "Smoothing width of the robust term's tanh (eq 20).", TUNE, rule=POSITIVE,
                        single=True)
 
 
@@ -274,7 +274,7 @@ class Controller:
     robust: str = key("-", "'paper': eq (20) with the width eps_v; 'sampled': the width widened with the sampled "
                       "loop's gain, up to eps_w.", "'sampled' when the report predicts chattering at your rate.",
                       default="paper", rule=one_of("paper", "sampled"))
-    eps_w: float = key("V*rad/s", "Cap of the sampled width's widening; required with robust = 'sampled'.",
+    eps_w: float = key("V rad/s", "Cap of the sampled width's widening; required with robust = 'sampled'.",
                        "Theorem 1's mu2 grows by kappa*eps_w: the smallest cap for which your runs do not chatter.",
                        default=0.0, rule=NONNEGATIVE)
 

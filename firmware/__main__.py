@@ -13,6 +13,7 @@ import shutil
 import sys
 from pathlib import Path
 
+from derivation.cli import STRICT_HELP
 from derivation.params import DEFAULT_PARAMS
 
 from .tools import MissingTool, ToolError
@@ -26,6 +27,7 @@ RUNS_MAX, TIMEOUT_MAX = 10, 86_400.0
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--params", type=Path, default=DEFAULT_PARAMS,
                    help="params TOML file (default: params/paper.toml)")
+    p.add_argument("--strict", action="store_true", help=STRICT_HELP)
     p.add_argument("--out", type=Path, default=None,
                    help="build directory; report.json is written there (default: build/firmware for "
                         "params/paper.toml, build/<params stem>/firmware for any other file)")
@@ -121,12 +123,13 @@ def check_options(args) -> None:
 
 def prepare(args):
     """Options, params file, --out and --source checked before anything is written."""
-    from derivation.cli import UsageError, check_out, load_checked
+    from derivation.cli import UsageError, announce, check_out, load_checked, load_for_run
 
     from .tools import out_for, source_for
     check_options(args)
-    params = load_checked(args.params)
+    params = load_for_run(args.params, args.strict) if args.command != "table" else load_checked(args.params)
     out = check_out(args.out if args.out is not None else out_for(params))
+    announce(params)
     if args.command == "table":
         return params, out, None
     if args.source is not None:

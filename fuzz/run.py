@@ -196,6 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--params", type=Path, default=None,
                     help="fuzz the C generated from this params file (generated/ for params/paper.toml, "
                          "build/<stem>/ for another; its outputs then go to build/<stem>/fuzz)")
+    ap.add_argument("--strict", action="store_true", help="with --params: exit 3 when the file draws plausibility warnings (nothing run)")
     ap.add_argument("--generated", type=Path, default=None,
                     help="root of the generated C folders (default generated/, or --params's)")
     ap.add_argument("--build-dir", type=Path, default=None,
@@ -218,11 +219,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.params is not None:
         sys.path.insert(0, str(ROOT))
         from codegen.emit import tree_for
-        from derivation.cli import check_out, default_out, load_checked
-        params = load_checked(args.params)
+        from derivation.cli import announce, check_out, default_out, load_for_run
+        params = load_for_run(args.params, args.strict)
         args.generated = args.generated or tree_for(params)
         args.build_dir = check_out(args.build_dir or default_out(params, ROOT / "build" / "fuzz", "fuzz"),
                                    "--build-dir")
+        announce(params)
     args.generated = args.generated or ROOT / "generated"
     args.build_dir = args.build_dir or ROOT / "build" / "fuzz"
     if shutil.which(args.cc) is None:

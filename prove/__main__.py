@@ -116,6 +116,7 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--properties", nargs="+", default=None, metavar="ID",
                     help="prove only these properties (and what they rest on); ids in prove/plan.py")
     ap.add_argument("--json", type=Path, default=None, help="write the verdicts as JSON to this file")
+    ap.add_argument("--strict", action="store_true", help="exit 3 when the params file draws plausibility warnings")
     ap.add_argument("--work", type=Path, default=None, help="logs and the tools' files (default build/prove/)")
     return ap.parse_args(argv)
 
@@ -126,8 +127,11 @@ def run(args: argparse.Namespace) -> int:
     if args.params is not None and not args.params.is_file():
         raise Usage(f"--params {args.params}: no such file")
     tools = F.require_tools()
+    from derivation.cli import StrictRefusal
     try:
-        root = args.generated if args.generated is not None else B.generated_root(args.params)
+        root = args.generated if args.generated is not None else B.generated_root(args.params, args.strict)
+    except StrictRefusal:
+        raise
     except Exception as exc:   # the params loader's own refusals (ParamsError, UsageError): one line
         raise Usage(f"--params {args.params}: {exc}") from None
     if not Path(root).is_dir():
@@ -179,6 +183,12 @@ def main(argv: list[str] | None = None) -> int:
     except (Usage, F.ToolError) as exc:
         print(f"prove: error: {exc}", file=sys.stderr)
         return 2
+    except Exception as exc:
+        from derivation.cli import EXIT_STRICT, StrictRefusal
+        if not isinstance(exc, StrictRefusal):
+            raise
+        print(f"prove: error: {exc}; nothing run", file=sys.stderr)
+        return EXIT_STRICT
     except KeyboardInterrupt:
         print("prove: interrupted", file=sys.stderr)
         return 130

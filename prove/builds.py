@@ -50,10 +50,13 @@ def check(name: str, root: Path) -> Build:
     return Build(name, path, single)
 
 
-def generated_root(params: Path | None) -> Path:
-    """generated/ for the reference params (or none given), else the tree codegen renders for them."""
+def generated_root(params: Path | None, strict: bool = False) -> Path:
+    """generated/ for the reference params (or none given), else the tree codegen renders for them
+    (after the file's plausibility warnings; ``strict`` refuses it on any)."""
     if params is None:
         return ROOT / "generated"
     from codegen.emit import tree_for
-    from derivation.cli import load_checked
-    return tree_for(load_checked(params))
+    from derivation.cli import announce, load_for_run
+    loaded = load_for_run(params, strict)
+    announce(loaded)
+    return tree_for(loaded)

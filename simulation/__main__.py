@@ -1,8 +1,8 @@
 """`python -m simulation` (= make simulate): the params file's scenario in closed loop, Theorem 1 along it.
 
 Every plant is driven through the derivation's chain (derivation/plant.py): the fault (6), the valves
-limited to [actuator]'s range, the friction b_v; the summary gives, per run, the samples with a valve
-at a limit, the largest |u| requested and the contraction range reached.
+limited to [actuator]'s range (none without [actuator]), the friction b_v; the summary gives, per run, the
+samples with a valve at a limit, the largest |u| requested and the contraction range reached.
 
 Runs the file's scenario for both plants (linear (7), nonlinear (1)-(4)) and both regressors
 (paper, reference), each with the continuous-time law integrated with the plant and with the
@@ -20,9 +20,11 @@ import sys
 import time
 from pathlib import Path
 
-from derivation.cli import EXIT_OK, UsageError, check_out, default_out, guarded, load_checked
+from derivation.cli import EXIT_OK, UsageError, announce, check_out, default_out, guarded, load_for_run
 from derivation.params import DEFAULT_PARAMS, SAMPLES_MAX
+from derivation.plant import NO_VALVE_RANGE
 from derivation.publish import publishing
+from derivation.report import default_line, defaults_json
 
 from .continuous import run_continuous
 from .figures import section5_figures
@@ -116,8 +118,14 @@ def _valve_sentence(rows: list[dict]) -> str:
     parts = [f"{r['plant']}/{r['regressor']} {k}: {r[k]['valve']['limited_samples']} of {r[k]['valve']['samples']} "
              f"(max |u| requested {_f(r[k]['valve']['max_abs_u'], '.3g')} V)"
              for r in rows for k in ("continuous", "sampled")]
-    text = (f"Valves (u_l = u0 +- c_u u limited to [{v0['range_v'][0]:g}, {v0['range_v'][1]:g}] V, in every plant): "
-            "samples with a valve at a limit, " + "; ".join(parts) + ".")
+    if v0["range_v"] is None:       # a file without [actuator]: nothing limits the valves
+        asked = [f"{r['plant']}/{r['regressor']} {k}: {_f(r[k]['valve']['max_abs_u'], '.3g')} V"
+                 for r in rows for k in ("continuous", "sampled")]
+        text = (f"Valves (u_l = u0 +- c_u u, in every plant): {NO_VALVE_RANGE}, so no sample is limited; max |u| "
+                "requested, " + "; ".join(asked) + ".")
+    else:
+        text = (f"Valves (u_l = u0 +- c_u u limited to [{v0['range_v'][0]:g}, {v0['range_v'][1]:g}] V, in every "
+                "plant): samples with a valve at a limit, " + "; ".join(parts) + ".")
     out = [f"{r['plant']}/{r['regressor']} {k} ({r[k]['contraction']['outside_samples']} samples from "
            f"t = {r[k]['contraction']['first_outside_s']:.4g} s, reached [{r[k]['contraction']['reached'][0]:.3g}, "
            f"{r[k]['contraction']['reached'][1]:.3g}])"
@@ -173,6 +181,9 @@ def markdown(summary: dict) -> str:
         lines += [""] + sweep_markdown(summary["rate_sweep"])
     if summary["non_finite"]:
         lines += ["", "Not finite, null in summary.json: " + "; ".join(summary["non_finite"]) + "."]
+    if summary["defaults_used"]:     # the keys the file leaves out, each with the value this run used
+        lines += ["", "Defaults used (keys the params file leaves out):", ""]
+        lines += [f"- {default_line(d)}" for d in summary["defaults_used"]]
     return "\n".join(lines) + "\n"
 
 
@@ -201,7 +212,8 @@ def run(params, horizon: float, substeps: int, band: float, log=print,
                "substeps": substeps, "band_rad": band, "runs": runs,
                "single_precision": {"samples": int(len(single["t"])), "completed": single["stopped"] is None,
                                     "stopped": single["stopped"]},
-               "single_vs_double": dev, "figures_variant": variant}
+               "single_vs_double": dev, "figures_variant": variant,
+               "defaults_used": defaults_json(params)}
     return summary, (samp, cont, variant)
 
 
@@ -249,10 +261,11 @@ def _main(argv: list[str] | None = None) -> int:
         raise UsageError(f"--substeps = {args.substeps}: must be an integer in [1, 1000]")
     if args.band is not None and not (math.isfinite(args.band) and args.band > 0):
         raise UsageError(f"--band = {args.band!r}: must be a finite number > 0 (rad)")
-    params = load_checked(args.params)
+    params = load_for_run(args.params, args.strict)
     args.band = args.band if args.band is not None else default_band(params)
     horizon = _options(args, params)
     out = check_out(args.out if args.out is not None else default_out(params, ROOT / "build"))
+    announce(params)
     # an explicit --out keeps every build product inside it; the default outputs share build/sil
     cache = out / "sil-cache" if args.out is not None else None
     summary, (samp, cont, variant) = run(params, horizon, args.substeps, args.band, cache=cache)

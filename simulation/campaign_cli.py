@@ -21,11 +21,13 @@ import time
 from pathlib import Path
 
 from derivation import cli
+from derivation.report import default_lines, defaults_json
 from derivation.params import DEFAULT_PARAMS, SAMPLES_MAX, SCENARIOS_MAX
-from derivation.plant import contraction_range, valve_range
+from derivation.plant import contraction_range, valve_range, valve_range_declared
 
 from . import campaign_memory as memory
 from .campaign_cluster import ClusterError, session
+from .campaign_draw import require_campaign
 from .campaign_attribution import factors as attribution_factors
 from .campaign_io import checkpoint, plots
 from .campaign_kernel import ParamsBlob, setup, share, v_limit
@@ -74,6 +76,7 @@ def parser() -> argparse.ArgumentParser:
                          "params/paper.toml, build/<stem>/campaign for any other file)")
     ap.add_argument("--no-plots", action="store_true", help="skip the figures")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    ap.add_argument("--strict", action="store_true", help=cli.STRICT_HELP)
     return ap
 
 
@@ -162,7 +165,7 @@ def _peak_rss(client) -> dict:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     check_options(args)
-    params = with_horizon(cli.load_checked(args.params), args.horizon)
+    params = with_horizon(require_campaign(cli.load_for_run(args.params, args.strict)), args.horizon)
     out = check_out_folder(args.out if args.out is not None else cli.default_out(
         params, ROOT / "build" / "campaign", "campaign"))
     n = params.campaign.scenarios if args.scenarios is None else args.scenarios
@@ -174,6 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     if blob.sha256 != params.sha256:
         raise cli.UsageError(f"--params = {str(args.params)[:80]!r}: the file changed while it was read; run again")
     blob = dataclasses.replace(blob, horizon=args.horizon)
+    cli.announce(params)
     regs = ["reference", "paper"] if args.regressor == "both" else [args.regressor]
     robs = list(ROBUST) if args.robust == "both" else [args.robust]
     for rob in robs:
@@ -219,10 +223,13 @@ def _run(args, params, blob, out: Path, n: int, batch: int, regs: list, robs: li
         valves, eps = valve_range(params), contraction_range(params)
         md = summary_md(rows, params.scenario.name, v_max, valves, eps[1])
         summary = {"params": Path(params.path).name, "scenario": params.scenario.name, "jump_v": JUMP,
-                   "v_max": v_max if math.isfinite(v_max) else None, "valve_range_v": list(valves),
+                   "v_max": v_max if math.isfinite(v_max) else None,
+                   "valve_range_v": list(valves) if valve_range_declared(params) else None,   # null: no [actuator]
                    "contraction_range": list(eps), "bound": BOUND_NOTE, "definitions": DEFINITIONS, "rows": rows,
                    "figures": list(figs), "horizon": params.campaign.horizon, "batch": batch,
-                   "peak_rss_mib": _peak_rss(client)}
+                   "peak_rss_mib": _peak_rss(client), "defaults_used": defaults_json(params)}
+        if params.defaults:
+            md += "\nDefaults used (keys the params file leaves out):\n\n" + "".join(f"- {t}\n" for t in default_lines(params))
         for fname, data in figs.items():
             (folder / fname).write_bytes(data)
         (folder / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")

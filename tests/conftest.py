@@ -24,6 +24,29 @@ def pytest_sessionstart(session):
                     "(make test installs them itself, as root)", returncode=3)
 
 
+def without_plausibility(stderr: str) -> str:
+    """stderr without the plausibility block every CLI prints before a run (derivation.cli.announce):
+    the lines a test of a tool's own messages looks at."""
+    lines, skipping = [], False
+    for line in stderr.splitlines(keepends=True):
+        if line.startswith("plausibility: "):
+            skipping = True
+            continue
+        if skipping and line.startswith("  - "):
+            continue
+        skipping = False
+        lines.append(line)
+    return "".join(lines)
+
+
+def first_line_after_plausibility(stream) -> str:
+    """The first line a running tool writes to ``stream`` after its plausibility block (if any)."""
+    line = stream.readline()
+    while line.startswith(("plausibility: ", "  - ")):
+        line = stream.readline()
+    return line
+
+
 def mutate_params(section: str, key: str, literal: str | None, text: str | None = None) -> str:
     """The paper's params text with [section] key set to a TOML literal (None: the line removed)."""
     lines = (text if text is not None else PAPER.read_text()).splitlines()

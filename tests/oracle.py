@@ -22,7 +22,9 @@ The step's variants, from the design of the sampled loop and the valve limits (n
     is beyond u_max the forcing terms of (21)-(22) are off, so the estimates only leak
 
 The plant as a valve makes it (shared/DESIGN.md's loop): each valve voltage u0 +- c_u*u clipped to
-[u_l_min, u_l_max]; the viscous friction b_v acts unless [disturbance] includes_damping.
+[u_l_min, u_l_max]; the viscous friction b_v acts unless [disturbance] includes_damping. A file without
+[actuator] has no valve range (nothing is clipped, no saturation); one without [campaign] widens the
+operating angles by nothing.
 """
 import math
 import tomllib
@@ -31,10 +33,40 @@ from functools import lru_cache
 import numpy as np
 
 
+# The README's defaults (its "Every params key" table), for the keys the oracle reads; written from the
+# table, not from derivation/schema.py, so that a default changed in one place and not the other fails.
+DEFAULTS = {
+    "physical": {"c4": 0.0, "c_u": 1.0, "eps_max": 1.0},
+    "initial": {"x1": 0.0, "x2": 0.0, "p_hat": [0.0, 0.0, 0.0], "g_hat": [0.0, 0.0, 0.0, 0.0]},
+    "fault": {"rho_inf": 1.0, "rho_amp": 0.0, "rho_rate": 0.0, "phi_min": 0.0, "phi_max": 0.0,
+              "phi_mode": "constant", "phi_seed": 0},
+    "disturbance": {"a_sin": 0.0, "a_sgn": 0.0, "includes_damping": False},
+    "controller": {"regressor": "paper", "discretization": "euler", "robust": "paper", "eps_w": 0.0},
+}
+
+
 def load(path):
-    """The params file (params/paper.toml format), parsed with tomllib."""
+    """The params file (params/paper.toml format), parsed with tomllib, with the documented defaults
+    of every key the oracle reads filled in (omega_over_pi from frequency_hz: omega = 2 pi f)."""
     with open(path, "rb") as f:
-        return tomllib.load(f)
+        prm = tomllib.load(f)
+    for section, keys in DEFAULTS.items():
+        table = prm.setdefault(section, {})
+        for k, v in keys.items():
+            table.setdefault(k, v)
+    fault, ref = prm["fault"], prm["reference"]
+    fault.setdefault("rho_min", min(fault["rho_inf"], fault["rho_inf"] + fault["rho_amp"]))
+    if "frequency_hz" in ref:
+        ref["omega_over_pi"] = 2.0 * ref.pop("frequency_hz")
+    return prm
+
+
+NO_VALVES = {"u_l_min": -math.inf, "u_l_max": math.inf, "saturate": False}   # a file without [actuator]
+
+
+def actuator(prm):
+    """The file's [actuator] table, or no valve range (NO_VALVES) when it has none."""
+    return prm.get("actuator", NO_VALVES)
 
 
 def plant_coefficients(prm):
@@ -95,10 +127,10 @@ def input_gain(prm, theta):
 
 def operating_angle(prm):
     """The angles the input-gain bound covers: |theta| up to the largest reference amplitude plus the
-    largest start (file and campaign), and no further than both contractions stay in [0, eps_max]."""
-    p, c = prm["physical"], prm["campaign"]
-    amp = max([abs(prm["reference"]["amplitude"])] + [abs(a) for a in c["amplitude"]])
-    start = max([abs(prm["initial"]["x1"])] + [abs(x) for x in c["x1_0"]])
+    largest start (file, and campaign if any), and no further than both contractions stay in [0, eps_max]."""
+    p, c = prm["physical"], prm.get("campaign", {"amplitude": [], "x1_0": []})
+    amp = max([abs(prm["reference"]["amplitude"])] + [abs(a) for a in c.get("amplitude", [])])   # default: the file's
+    start = max([abs(prm["initial"]["x1"])] + [abs(x) for x in c.get("x1_0", [])])
     eps_max = p.get("eps_max", 1.0)
     return min(amp + start, min(p["eps0"], eps_max - p["eps0"]) * p["l0"] / p["r"])
 
@@ -107,7 +139,7 @@ def variant_constants(prm):
     """b (input-gain bound), eps_w (cap of the widening) and u_max (valve limit on v) of the file.
     b = rho_bar * the largest input gain over the operating angles: g(eps0 + d) + g(eps0 - d) is even
     and quadratic in d, so its largest value is at d = 0 or at the largest angle."""
-    f, p, a = prm["fault"], prm["physical"], prm["actuator"]
+    f, p, a = prm["fault"], prm["physical"], actuator(prm)
     rho_bar = max(1.0, f["rho_inf"], f["rho_inf"] + f["rho_amp"])
     return {"b": rho_bar * max(input_gain(prm, 0.0), input_gain(prm, operating_angle(prm))),
             "eps_w": float(prm["controller"]["eps_w"]),
@@ -116,7 +148,7 @@ def variant_constants(prm):
 
 def variant(prm):
     """(robust, saturate) the file selects: [controller] robust, [actuator] saturate."""
-    return prm["controller"]["robust"], bool(prm["actuator"]["saturate"])
+    return prm["controller"]["robust"], bool(actuator(prm)["saturate"])
 
 
 def gains(prm):
@@ -197,7 +229,7 @@ def step(x1, x2, yd, yd_dot, yd_ddot, p_hat, g_hat, g, regressor, discretization
 def valves(prm, t, v):
     """The two valve voltages the plant gets: u = rho*v + phi (6) sent as u0 +- c_u*u (2)-(3), each
     clipped to the valve's range [u_l_min, u_l_max] of [actuator]."""
-    p, a = prm["physical"], prm["actuator"]
+    p, a = prm["physical"], actuator(prm)
     u = rho(prm, t) * v + phi(prm)
     lo, hi = a["u_l_min"], a["u_l_max"]
     return min(max(p["u0"] + p["c_u"] * u, lo), hi), min(max(p["u0"] - p["c_u"] * u, lo), hi)

@@ -20,7 +20,7 @@ import time
 
 import pytest
 
-from conftest import ROOT, mutate_params
+from conftest import ROOT, first_line_after_plausibility, mutate_params
 
 FILES = ["results_paper.csv", "results_reference.csv", "summary.json", "summary.md"]
 
@@ -104,7 +104,7 @@ def test_ctrl_c_to_the_process_group(params, tmp_path):
     env = dict(os.environ, PAM_FTC_TEST_KILL_AT="stream", PAM_FTC_TEST_SIGNAL="PAUSE")
     proc = subprocess.Popen(_argv(params, out, 4), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=env, start_new_session=True)
-    line = proc.stderr.readline()
+    line = first_line_after_plausibility(proc.stderr)
     assert "PAUSE at stream" in line, line + proc.stderr.read()
     t0 = time.monotonic()
     os.killpg(proc.pid, signal.SIGINT)

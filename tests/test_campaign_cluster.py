@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, mutate_params
+from conftest import ROOT, first_line_after_plausibility, mutate_params, without_plausibility
 from derivation.params import load_params
 from simulation.campaign import COLUMNS, draw, run_batch
 
@@ -95,7 +95,7 @@ def _expected(params: Path, n: int) -> dict:
 
 
 def _assert_message(res, code: int, *words: str) -> None:
-    err = res.stderr.strip()
+    err = without_plausibility(res.stderr).strip()
     assert res.returncode == code, res.stderr[-2000:]
     assert "Traceback" not in res.stderr and len(err.splitlines()) == 1, err[-2000:]
     for w in words:
@@ -162,7 +162,7 @@ def test_cluster_lost_mid_run(tmp_path, cluster, victim):
                              "--regressor", "paper", "--robust", "paper", "--no-plots", "--quiet", "--scenarios",
                              "40", "--batch", "2", "--scheduler", cluster.address, "--timeout", "2"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    first = proc.stderr.readline()
+    first = first_line_after_plausibility(proc.stderr)
     assert "test hook: PAUSE at stream" in first, first + proc.stderr.read()
     cluster.kill(victim)
     resume.touch()
@@ -194,7 +194,7 @@ def test_a_killed_worker_changes_nothing(tmp_path):
                              "--regressor", "paper", "--robust", "paper", "--no-plots", "--quiet", "--scenarios", "24",
                              "--batch", "2", "--workers", "2"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    assert "PAUSE at stream" in proc.stderr.readline()
+    assert "PAUSE at stream" in first_line_after_plausibility(proc.stderr)
     workers = _local_workers(proc.pid)
     assert len(workers) == 2
     os.kill(workers[0], signal.SIGKILL)

@@ -7,7 +7,7 @@ import json
 import subprocess
 import sys
 
-from conftest import ROOT, mutate_params
+from conftest import ROOT, mutate_params, without_plausibility
 from simulation.campaign_cli import EPILOG
 
 N = 4
@@ -54,6 +54,7 @@ def test_every_mistake_is_a_message(tmp_path):
                                        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     for case, p in procs.items():
         stdout, stderr = p.communicate(timeout=120)
+        stderr = without_plausibility(stderr)
         _, code, words = cases[case]
         assert p.returncode == code, (case, stderr[-1500:])
         assert "Traceback" not in stderr and len(stderr.strip().splitlines()) == 1 and not stdout, (case, stderr)

@@ -71,7 +71,7 @@ BAD_FILES = [
     ("eps0 -0.1", "physical", "eps0", "-0.1", "physical.eps0 = -0.1: must satisfy 0 <= eps0 < 1"),
     ("eps0 1", "physical", "eps0", "1.0", "must satisfy 0 <= eps0 < 1"),
     ("p_hat 200000", "initial", "p_hat", BIG_LIST, "(200000 entries): must be a list of 3 numbers"),
-    ("gamma0 missing", "gains", "gamma0", None, "gains.gamma0 = (missing): required (V*s/rad)"),
+    ("gamma0 missing", "gains", "gamma0", None, "gains.gamma0 = (missing): required (V s/rad)"),
     ("J string", "physical", "J", '"ten"', 'physical.J = "ten": must be a number'),
     ("J bool", "physical", "J", "true", "physical.J = true: must be a number"),
     ("c1 nan", "physical", "c1", "nan", "physical.c1 = nan: must be finite"),

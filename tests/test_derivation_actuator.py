@@ -137,7 +137,7 @@ def test_joint_is_feasible():
         [(c.claim, c.detail) for c in checks]
     assert _by_id(checks)["actuator_anti_windup:3"].status == "assumption"
     # another file's eps0 is its own: the range is reported, the verdict stays the file's
-    assert "eps0 = 0.1 (set by this file)" == checks[1].assumption and "[0.04167, 0.3196]" in checks[1].holds_for  # friction in d_s: b_v/J x2
+    assert "eps0 = 0.1 (set by this file)" == checks[1].assumption and "[0.04167, 0.2083]" in checks[1].holds_for  # both ratios within [0, eps_max]
 
 
 def test_u_max_follows_an_asymmetric_range(tmp_path):

@@ -68,8 +68,8 @@ def test_other_file_has_no_paper_section5_text(other_report):
 def test_other_file_units_table(other_report):
     md, _ = other_report
     units = md.split("## Units")[1]
-    assert "| J | kg m^2 |" in units and "| r, l0 | m |" in units
-    assert "| c0 | Pa/V" in units and "kg m^2/s" in units
+    assert "| physical.J | kg m^2 |" in units and "| physical.r | m |" in units and "| physical.l0 | m |" in units
+    assert "| physical.c0 | Pa/V" in units and "| physical.b_v | N m s/rad |" in units
     assert "cm" not in units
 
 
@@ -116,7 +116,7 @@ def test_paper_keeps_its_printed_errata(own):
     assert "horizon (not in the supplied text)" in s5     # the figures are missing from the text, not the paper
     from derivation.report import report_md
     units = report_md(ctx, checks).split("## Units")[1]
-    assert "| J | kg cm^2 (printed 'Kg.cm') |" in units and "| r, l0 | cm |" in units
+    assert "| physical.J | kg cm^2 (printed 'Kg.cm') |" in units and "| physical.r | cm |" in units
 
 
 def test_paper_section5_claims_follow_the_file(tmp_path):

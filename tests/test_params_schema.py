@@ -133,8 +133,8 @@ def test_key_in_the_wrong_section_names_its_home(tmp_path, section, written, hom
 
 
 @pytest.mark.parametrize("section,key,unit,words", [
-    ("physical", "eps0", "(dimensionless)", "contraction ratio"), ("gains", "gamma0", "(V*s/rad)", "feedback gain"),
-    ("simulation", "ts", "(s)", "sample period"), ("physical", "J", "(kg*m^2)", "moment of inertia"),
+    ("physical", "eps0", "(dimensionless)", "contraction ratio"), ("gains", "gamma0", "(V s/rad)", "feedback gain"),
+    ("simulation", "ts", "(s)", "sample period"), ("physical", "J", "(kg m^2)", "moment of inertia"),
     ("reference", "omega_over_pi", "frequency_hz (Hz)", "angular frequency")])
 def test_missing_key_gives_unit_and_meaning(tmp_path, section, key, unit, words):
     f = tmp_path / "missing.toml"
@@ -152,7 +152,7 @@ def test_several_missing_keys_in_one_line(tmp_path):
     with pytest.raises(ParamsError) as err:
         load_params(f)
     text = str(err.value)
-    assert "[physical]" in text and "9 required keys missing" in text and "eps0 (1)" in text and "J (kg*m^2)" in text
+    assert "[physical]" in text and "9 required keys missing" in text and "eps0 (1)" in text and "J (kg m^2)" in text
     f.write_text(re.sub(r"\n\[gains\][^\[]*", "\n", PAPER.read_text()))
     with pytest.raises(ParamsError, match=r"\[gains\] = \(missing\): required section missing; its required keys: "
                                           r"lambda_s \(1/s\)"):

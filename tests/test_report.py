@@ -50,7 +50,7 @@ def test_schema_and_coverage(two_runs):
     from derivation.checks import STATUSES as CODE
     assert CODE == STATUSES
     doc = json.loads((two_runs[0] / "report.json").read_text())
-    assert set(doc) == {"checks", "values"}
+    assert set(doc) == {"checks", "values", "defaults_used", "plausibility"}
     ids = [c["id"] for c in doc["checks"]]
     assert len(set(ids)) == len(ids)
     for c in doc["checks"]:

@@ -13,7 +13,7 @@ import shutil
 import numpy as np
 import pytest
 
-from conftest import ROOT, mutate_many, mutate_params, run_module
+from conftest import ROOT, mutate_many, mutate_params, run_module, without_plausibility
 from derivation.params import load_params
 from simulation.__main__ import json_safe
 from simulation.continuous import run_continuous
@@ -147,12 +147,25 @@ def test_divergence_is_a_finding(diverging):
     assert "Too fast" in (out / "figures" / "fig2_angle.svg").read_text()
 
 
-def test_strict_exits_3_on_divergence(diverging):
+def test_strict_refuses_an_implausible_file_before_running(diverging):
+    """The diverging file's reference is too fast for its gains: --strict stops at the plausibility block."""
     f, folder = diverging
     out = folder / "strict"
     res = run_module("simulation", "--params", str(f), "--out", str(out), "--strict")
-    assert res.returncode == 3 and "--strict" in res.stderr and "stopped at t" in res.stderr, res.stderr[-1000:]
-    assert (out / "summary.json").is_file()     # the findings are written all the same
+    assert res.returncode == 3 and "plausibility warning(s) (" in res.stderr, res.stderr[-1000:]
+    assert "reference_bandwidth" in res.stderr and "nothing written" in res.stderr and not out.exists()
+    assert len(without_plausibility(res.stderr).strip().splitlines()) == 1
+
+
+def test_strict_exits_3_on_a_finding(tmp_path):
+    """A plausible file (the shipped SI joint) whose run ends outside a tight band: the findings are
+    written all the same, then exit 3."""
+    out = tmp_path / "strict"
+    res = run_module("simulation", "--params", str(ROOT / "params" / "festo-dmsp20-elbow.toml"), "--out", str(out),
+                     "--strict", "--horizon", "0.2", "--no-sweep", "--band", "1e-9")
+    assert res.returncode == 3 and "--strict" in res.stderr and "outside" in res.stderr, res.stderr[-1000:]
+    assert "plausibility" not in res.stderr
+    assert (out / "summary.json").is_file()
 
 
 def test_one_sample_and_truncated_runs(tmp_path, paper_params):

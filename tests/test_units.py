@@ -201,8 +201,9 @@ def test_noise_gain_unit():
 def test_parameter_units_table(paper_params):
     """The report's Units table: the parameters whose unit does not depend on the file's length unit."""
     rows = dict(report.units(paper_params))
-    for name, sym in (("c_u", S.c_u), ("u0", S.u0), ("eps0", S.eps0), ("lambda_s", S.lambda_s),
-                      ("gamma0", S.gamma0), ("eps_v", S.eps_v), ("phi", S.phi)):
+    for name, sym in (("physical.c_u", S.c_u), ("physical.u0", S.u0), ("physical.eps0", S.eps0),
+                      ("gains.lambda_s", S.lambda_s), ("gains.gamma0", S.gamma0), ("gains.eps_v", S.eps_v),
+                      ("fault.phi_min", S.phi), ("fault.phi_max", S.phi)):
         printed = rows[name].split(" (")[0].replace("V/V", "1")
         assert same(unit(printed), DIMS[sym]), (name, rows[name])
     assert same(unit("V s/rad"), dim(S.v / S.s))                    # gamma0 from v = -gamma0 s
@@ -215,3 +216,25 @@ def test_p3_dot_unit_in_the_report(outcome):
     printed = re.search(r"\|p3'\| reaches [\d.e+-]+ (\S+),", c.detail).group(1)
     assert same(unit(printed), dim(-S.x2d_dot / S.eta) / T), printed
 
+
+
+def test_every_schema_unit_has_the_model_dimension():
+    """Each params key's unit in derivation/schema.py (SI lengths) is the dimension the model gives its symbol."""
+    from conftest import ROOT
+    from derivation.params import load_params
+    rows = dict(report.units(load_params(ROOT / "params" / "festo-dmsp20-elbow.toml")))
+    words = {**UNIT_WORDS, "N": F, "Pa": F / L**2}      # SI: a pascal is a newton per square metre
+    symbols = {f"{sec}.{k}": getattr(S, k) for sec in ("physical", "gains", "initial", "fault")
+               for k in ("c0", "c1", "c2", "c3", "c4", "c_u", "b_v", "J", "r", "u0", "l0", "eps0", "lambda_s",
+                         "gamma0", "eps_v", "x1", "x2", "phi_min", "phi_max", "rho_min")
+               if f"{sec}.{k}" in rows and isinstance(getattr(S, k, None), sp.Symbol)}
+    symbols.update({"fault.phi_min": S.phi, "fault.phi_max": S.phi, "fault.rho_min": S.rho_min,
+                    "simulation.ts": sampled.TS, "simulation.horizon": S.t, "reference.amplitude": S.x1})
+    checked = 0
+    for key, sym in symbols.items():
+        if sym in DIMS:
+            printed = rows[key].replace("V/V", "1").replace("dimensionless", "1")
+            src = re.sub(r"(?<=[\w)])\s+(?=[\w(])", "*", printed.replace("^", "**"))
+            assert same(sp.sympify(src, locals=words), sp.sympify(DIMS[sym]).subs(P, F / L**2)), (key, rows[key])
+            checked += 1
+    assert checked >= 20

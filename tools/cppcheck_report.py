@@ -187,6 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--params", type=Path, default=None,
                     help="check the C generated from this params file (generated/ for params/paper.toml, "
                          "build/<stem>/ for another)")
+    ap.add_argument("--strict", action="store_true", help="with --params: exit 3 when the file draws plausibility warnings (nothing run)")
     ap.add_argument("--generated", type=Path, default=None,
                     help="root holding the build folders (default generated/, or --params's)")
     ap.add_argument("--builds", nargs="+", metavar="FOLDER",
@@ -200,8 +201,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.params is not None and args.generated is None:
         sys.path.insert(0, str(ROOT))
         from codegen.emit import tree_for
-        from derivation.cli import load_checked
-        args.generated = tree_for(load_checked(args.params))
+        from derivation.cli import announce, load_for_run
+        params = load_for_run(args.params, args.strict)
+        announce(params)
+        args.generated = tree_for(params)
     args.generated = args.generated or ROOT / "generated"
     if args.json is not None:
         sys.path.insert(0, str(ROOT))
