@@ -46,10 +46,14 @@ def eq4_forces(theta: sp.Expr = S.theta, u: sp.Expr = S.u) -> tuple[sp.Expr, sp.
     return P1 * eq4_force_profile(eps1) + S.c4, P2 * eq4_force_profile(eps2) + S.c4
 
 
-@lru_cache(maxsize=64)   # pure, and solved by SymPy: every check and plant asks for the same few forms
 def eq1_theta_ddot(convention: str = "muscles_drive", theta: sp.Expr = S.theta,
                    theta_dot: sp.Expr = S.theta_dot, u: sp.Expr = S.u, d: sp.Expr = S.d) -> sp.Expr:
     """Eqs (1)-(4): theta_ddot of the nonlinear model under the chosen sign convention."""
+    return _eq1_theta_ddot(convention, theta, theta_dot, u, d)     # one cache entry however it is called
+
+
+@lru_cache(maxsize=64)   # pure, and solved by SymPy: every check and plant asks for the same few forms
+def _eq1_theta_ddot(convention: str, theta: sp.Expr, theta_dot: sp.Expr, u: sp.Expr, d: sp.Expr) -> sp.Expr:
     F1, F2 = eq4_forces(theta, u)
     moment = (F1 - F2) * S.r
     if convention == "muscles_drive":
