@@ -267,6 +267,11 @@ def _contraction_checks(ph: Physical, raw: dict[str, Any], path: Path) -> None:
 def _cross_checks(s: dict[str, Any], path: Path, raw: dict[str, Any]) -> None:
     """Rules that relate keys of different sections."""
     fault, sim, camp, act, ph = s["fault"], s["simulation"], s["campaign"], s["actuator"], s["physical"]
+    if math.isinf(act.u_l_min) != math.isinf(act.u_l_max):
+        given = "actuator.u_l_min" if math.isfinite(act.u_l_min) else "actuator.u_l_max"
+        raise ParamsError(given, act.u_l_min if math.isfinite(act.u_l_min) else act.u_l_max,
+                          "the valves' range needs both actuator.u_l_min and actuator.u_l_max (or neither: no range)",
+                          path)
     if act.saturate and not math.isfinite(act.u_l_max - act.u_l_min):
         raise ParamsError("actuator.saturate", True, "needs the valves' range [u_l_min, u_l_max]", path)
     if not act.u_l_min < act.u_l_max:

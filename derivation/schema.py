@@ -283,7 +283,8 @@ class Controller:
 class Actuator:
     """[actuator]: the valves' command range, eqs (2)-(3): u_l = u0 + c_u*u and u_r = u0 - c_u*u in
     [u_l_min, u_l_max] (optional section: absent is no valve range)."""
-    u_l_min: float = key("V", "The valves' lowest command voltage.", "The valve's datasheet (set-point range).",
+    u_l_min: float = key("V", "The valves' lowest command voltage (give both limits or neither).",
+                         "The valve's datasheet (set-point range).",
                          default=NoDefault("none (no lower limit)", -math.inf))
     u_l_max: float = key("V", "The valves' highest command voltage.", "The valve's datasheet (set-point range).",
                          default=NoDefault("none (no upper limit)", math.inf))

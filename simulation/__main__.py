@@ -179,6 +179,9 @@ def markdown(summary: dict) -> str:
         lines += [""] + condition_markdown(summary["sampled_condition"], summary["figures_variant"])
     if summary.get("rate_sweep"):
         lines += [""] + sweep_markdown(summary["rate_sweep"])
+        if summary.get("eps_w") == 0:
+            lines += ["", "controller.eps_w = 0 caps the sampled term's widening at nothing, so its rows are the "
+                          "paper's term (eps_w is needed only with robust = \"sampled\"; set it to compare the two)."]
     if summary["non_finite"]:
         lines += ["", "Not finite, null in summary.json: " + "; ".join(summary["non_finite"]) + "."]
     if summary["defaults_used"]:     # the keys the file leaves out, each with the value this run used
@@ -213,7 +216,7 @@ def run(params, horizon: float, substeps: int, band: float, log=print,
                "single_precision": {"samples": int(len(single["t"])), "completed": single["stopped"] is None,
                                     "stopped": single["stopped"]},
                "single_vs_double": dev, "figures_variant": variant,
-               "defaults_used": defaults_json(params)}
+               "defaults_used": defaults_json(params), "eps_w": params.controller.eps_w}
     return summary, (samp, cont, variant)
 
 

@@ -152,10 +152,11 @@ def summary_md(rows: list[dict], name: str, v_max: float = math.inf, valves: tup
     terms one line comparing them, and the failure attribution. v_max: the controller's clamp counted as
     saturation (inf: none); valves: [u_l_min, u_l_max] ((-inf, inf): no valve range); eps_max: the muscles'
     contraction limit."""
+    no_range = valves is not None and math.isinf(valves[1] - valves[0])
     sat = (f"|v| >= PAM_FTC_V_MAX = {v_max:.6g} V, the generated step's own clamp" if math.isfinite(v_max)
-           else "not counted, [actuator] saturate = false")
+           else f"not counted, {NO_VALVE_RANGE}" if no_range else "not counted, [actuator] saturate = false")
     rng = f"[{valves[0]:g}, {valves[1]:g}] V" if valves is not None else "[u_l_min, u_l_max]"
-    limited = (f"valve-limited (never: {NO_VALVE_RANGE})" if valves is not None and math.isinf(valves[1] - valves[0])
+    limited = (f"valve-limited (never: {NO_VALVE_RANGE})" if no_range
                else f"valve-limited (a valve voltage u0 +- c_u u, u = rho v + phi, at or beyond {rng}: beyond it the "
                     "plant gets the limited voltage, whatever v was)")
     eps = f"[0, {eps_max:g}]" if eps_max is not None else "[0, eps_max]"

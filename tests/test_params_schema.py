@@ -178,6 +178,13 @@ def test_sampled_robust_term_needs_eps_w(tmp_path):
         load_params(f)
 
 
+def test_valve_range_needs_both_limits(tmp_path):
+    f = tmp_path / "one-sided.toml"
+    f.write_text(mutate_params("actuator", "u_l_min", None))
+    with pytest.raises(ParamsError, match=r"actuator.u_l_max = 2.0: the valves' range needs both"):
+        load_params(f)
+
+
 def test_saturate_needs_a_valve_range(tmp_path):
     f = tmp_path / "sat.toml"
     text = mutate_params("actuator", "u_l_max", None, mutate_params("actuator", "u_l_min", None))
