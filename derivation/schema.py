@@ -168,9 +168,6 @@ class Physical:
                          default=1.0, rule=fraction("eps_max"))
 
 
-_GAIN = "Controller gain"
-
-
 @dataclass(frozen=True, kw_only=True)
 class Gains:
     """[gains]: the controller's gains, eqs (9), (18)-(22)."""
