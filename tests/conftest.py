@@ -86,12 +86,20 @@ def paper_params():
     return load_params(PAPER)
 
 
-@pytest.fixture(scope="session")
-def outcome(paper_params):
-    """Every check of the paper, run once per test session."""
+def run_checks(params):
+    """Every check of the derivation for a params file (a path or loaded Params): (context, checks),
+    asserting that each one could be evaluated."""
     from derivation.checks import Context, run_all
+    from derivation.params import Params, load_params
     from derivation.scenario import scenario_values
-    ctx = Context(paper_params, scenario_values(paper_params))
+    params = params if isinstance(params, Params) else load_params(params)
+    ctx = Context(params, scenario_values(params))
     out = run_all(ctx)
     assert not out.failures, out.failures
     return ctx, out.checks
+
+
+@pytest.fixture(scope="session")
+def outcome(paper_params):
+    """Every check of the paper, run once per test session."""
+    return run_checks(paper_params)

@@ -5,21 +5,16 @@ import math
 
 import pytest
 
-from conftest import PAPER, ROOT, mutate_params
+from conftest import PAPER, ROOT, mutate_params, run_checks
 from derivation.actuator import decay_factors, feasibility, start_command, u_max_value
-from derivation.checks import Context, run_all
 from derivation.params import load_params
-from derivation.scenario import scenario_values
 
 JOINT = ROOT / "params" / "festo-dmsp20-elbow.toml"
 
 
 def _actuator_checks(path):
-    params = load_params(path)
-    ctx = Context(params, scenario_values(params))
-    out = run_all(ctx)
-    assert not out.failures
-    return params, ctx, [c for c in out.checks if c.equation == "Actuator"]
+    ctx, checks = run_checks(path)
+    return ctx.params, ctx, [c for c in checks if c.equation == "Actuator"]
 
 
 def _by_id(checks):

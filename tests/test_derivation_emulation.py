@@ -6,19 +6,13 @@ from __future__ import annotations
 import pytest
 import sympy as sp
 
-from conftest import PAPER, ROOT, mutate_params
+from conftest import PAPER, ROOT, mutate_params, run_checks
 
 FESTO = ROOT / "params" / "festo-dmsp20-elbow.toml"
 
 
 def _checks(path):
-    from derivation.checks import Context, run_all
-    from derivation.params import load_params
-    from derivation.scenario import scenario_values
-    params = load_params(path)
-    out = run_all(Context(params, scenario_values(params)))
-    assert not out.failures, out.failures
-    return {c.id: c for c in out.checks}
+    return {c.id: c for c in run_checks(path)[1]}
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ import math
 import pytest
 import sympy as sp
 
-from conftest import PAPER, ROOT, mutate_params
+from conftest import PAPER, ROOT, mutate_params, run_checks
 
 FESTO = ROOT / "params" / "festo-dmsp20-elbow.toml"
 LABELS = ("Sampled loop", "Lemma 1 (eps_s)", "Theorem 1 (continuous-time law with width eps_s)")
@@ -20,14 +20,8 @@ FINDINGS = {"paper": {"sampled_input_gain:1", "sampled_noise_gain:0"}, "festo": 
 
 
 def _run(path):
-    from derivation.checks import Context, run_all
-    from derivation.params import load_params
-    from derivation.scenario import scenario_values
-    params = load_params(path)
-    ctx = Context(params, scenario_values(params))
-    out = run_all(ctx)
-    assert not out.failures, out.failures
-    return ctx, [c for c in out.checks if c.equation in LABELS]
+    ctx, checks = run_checks(path)
+    return ctx, [c for c in checks if c.equation in LABELS]
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from conftest import mutate_many, run_module
+from conftest import mutate_many, run_checks, run_module
 from test_derivation_model import own  # noqa: F401  (a fixture)
 
 # A joint that is not the paper's: SI units, another reference, fault, disturbance and start.
@@ -28,17 +28,6 @@ PAPER_ONLY = ("0.4 pi", "0.4\\pi", "10 Kg", "kg cm", "not printed", "Section 5",
 
 def _text(changes: dict) -> str:
     return mutate_many(changes)
-
-
-def _checks(path):
-    from derivation.checks import Context, run_all
-    from derivation.params import load_params
-    from derivation.scenario import scenario_values
-    params = load_params(path)
-    ctx = Context(params, scenario_values(params))
-    out = run_all(ctx)
-    assert not out.failures, out.failures
-    return ctx, out.checks
 
 
 @pytest.fixture(scope="module")
@@ -92,7 +81,7 @@ def test_realizable_sentence_only_on_failure(tmp_path):
     """A start the valves can realize: the t = 0 check is verified and carries no verdict sentence."""
     params = tmp_path / "ok.toml"
     params.write_text(_text({**OTHER, ("physical", "u0"): "5.0", ("actuator", "u_l_max"): "10.0"}))
-    _, checks = _checks(params)
+    _, checks = run_checks(params)
     t0 = next(c for c in checks if c.equation == "Scenario" and "at t = 0" in c.claim)
     assert t0.status == "verified", t0.detail
     assert "realizable" not in t0.detail and "simulation" not in t0.detail
@@ -124,7 +113,7 @@ def test_paper_section5_claims_follow_the_file(tmp_path):
     params = tmp_path / "p.toml"
     params.write_text(_text({("reference", "amplitude"): "0.5", ("reference", "omega_over_pi"): "0.25",
                              ("physical", "J"): "12.0", ("disturbance", "a_sin"): "0.3"}))
-    _, checks = _checks(params)
+    _, checks = run_checks(params)
     claims = [c.claim for c in checks if c.equation == "Section 5"]
     assert "x_{2,d}(0) = -0.125 pi sin(0.25 pi t)" in claims
     assert "J = 12 Kg.cm" in claims

@@ -19,7 +19,7 @@ import functools
 import numpy as np
 import pytest
 
-from conftest import PAPER, ROOT
+from conftest import PAPER, ROOT, run_checks
 
 FESTO = ROOT / "params" / "festo-dmsp20-elbow.toml"
 
@@ -70,12 +70,8 @@ VARIANTS = {name: (params, expected, alone) for name, params, expected, alone in
 def _remedies(name: str) -> tuple:
     """(remedy, the ids it comes from) for one variant: each remedy that must work alone, and all of its
     remedies together. Computed when a test asks (not at collection: every pytest worker collects)."""
-    from derivation.checks import Context, run_all
-    from derivation.scenario import scenario_values
     params, expected, alone = VARIANTS[name]
-    res = run_all(Context(params, scenario_values(params)))
-    assert not res.failures, (name, res.failures)
-    offered = {c.id: c.remedy for c in res.checks if c.remedy is not None}
+    offered = {c.id: c.remedy for c in run_checks(params)[1] if c.remedy is not None}
     assert set(offered) == expected, (name, sorted(offered))
     out = [(remedy, tuple(sorted(i for i in alone if offered[i] == remedy)))
            for remedy in {repr(offered[i]): offered[i] for i in sorted(alone)}.values()]   # each distinct one once
