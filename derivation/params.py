@@ -185,8 +185,7 @@ def _all_missing(name: str, missing: list[str], fields: dict[str, tuple[Key, str
                                            "meaning", path)
 
 
-def _default(name: str, fname: str, k: Key, loaded: dict[str, Any], this: dict[str, Any],
-             path: Path) -> tuple[Any, str]:
+def _default(k: Key, loaded: dict[str, Any], this: dict[str, Any], path: Path) -> tuple[Any, str]:
     """The value a key takes when the file leaves it out, and where it came from."""
     d = k.default
     if isinstance(d, Derived):
@@ -234,7 +233,7 @@ def _section(name: str, raw: dict[str, Any], loaded: dict[str, Any], path: Path,
         if not given:
             if k.default is REQUIRED:
                 raise _missing(name, fname, k, path)
-            values[fname], origin = _default(name, fname, k, loaded, values, path)
+            values[fname], origin = _default(k, loaded, values, path)
             taken.append((key_path, values[fname], origin))
             continue
         v = _coerce(key_path, literal, annotation, path, k.single)

@@ -123,6 +123,13 @@ def default_lines(params: Params) -> list[str]:
     return [default_line(d) for d in defaults_json(params)]
 
 
+def defaults_block(entries: list[dict]) -> list[str]:
+    """The summaries' lines for defaults_json's entries: a heading and one line per key (none: none)."""
+    if not entries:
+        return []
+    return ["", "Defaults used (keys the params file leaves out):", ""] + [f"- {default_line(d)}" for d in entries]
+
+
 def _bound_dict(b) -> dict:
     return {"lambda0": b.G[0], "lambda1": b.G[1], "lambda2": b.G[2], "p": list(b.p), "mu1": b.mu1,
             "mu2": b.mu2, "mu2_printed": b.mu2_printed, "s_bound": b.s_bound, "s_bound_printed": b.s_bound_printed}

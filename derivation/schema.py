@@ -89,7 +89,6 @@ def _check(doc: str, ok: Callable[[Any], bool], message: str | None = None) -> R
 POSITIVE = _check("> 0", lambda v: v > 0)
 NONNEGATIVE = _check(">= 0", lambda v: v >= 0)
 SEED = _check("in [0, 2^64 - 1]", lambda v: 0 <= v <= SEED_MAX, "must be an integer in [0, 2^64 - 1]")
-FRACTION = _check("0 < x <= 1", lambda v: 0 < v <= 1)
 
 
 def one_of(*choices: str) -> Rule:
@@ -228,7 +227,7 @@ class Fault:
                          "rho_min*omega2).", "The worst valve gain you must tolerate.",
                          default=Derived("min(rho_inf, rho_inf + rho_amp)",
                                          lambda s, stem: min(s["_this"]["rho_inf"], s["_this"]["rho_inf"] + s["_this"]["rho_amp"])),
-                         rule=_check("0 < rho_min <= 1", lambda v: 0 < v <= 1, "must satisfy 0 < rho_min <= 1"))
+                         rule=fraction("rho_min"))
     phi_min: float = key("V", "Lower end of the additive fault phi (eq 6).", "The valve's worst negative offset.",
                          default=0.0)
     phi_max: float = key("V", "Upper end of the additive fault phi (eq 6).", "The valve's worst positive offset.",
@@ -310,7 +309,7 @@ class Campaign:
                         default=1, rule=_check("in [1, 1000]", lambda v: 1 <= v <= 1000))
     rho_min: float = key("1", "Every rho profile stays in [rho_min, 1].", "The worst valve gain to test.",
                          default=Derived("fault.rho_min", lambda s, stem: s["fault"].rho_min),
-                         rule=_check("0 < rho_min <= 1", lambda v: 0 < v <= 1, "must satisfy 0 < rho_min <= 1"))
+                         rule=fraction("rho_min"))
     rho_profiles: tuple[str, ...] = key("-", "The rho profiles drawn from.", "All of them.", default=RHO_PROFILES,
                                         rule=subset(RHO_PROFILES))
     phi_max: float = key("V", "Every phi profile stays in [-phi_max, phi_max].", "The worst valve offset to test.",

@@ -30,6 +30,10 @@ class Usage(Exception):
     """An operator mistake (exit status 2)."""
 
 
+class Strict(Exception):
+    """--strict and a params file with plausibility warnings (exit status 3)."""
+
+
 def needed_runs(props: list[Prop], by_id: dict[str, Prop]) -> dict[str, set[str]]:
     """run -> the ids of the properties it must establish (the selected ones and what they rest on)."""
     runs: dict[str, set[str]] = {}
@@ -130,8 +134,8 @@ def run(args: argparse.Namespace) -> int:
     from derivation.cli import StrictRefusal
     try:
         root = args.generated if args.generated is not None else B.generated_root(args.params, args.strict)
-    except StrictRefusal:
-        raise
+    except StrictRefusal as exc:
+        raise Strict(str(exc)) from None
     except Exception as exc:   # the params loader's own refusals (ParamsError, UsageError): one line
         raise Usage(f"--params {args.params}: {exc}") from None
     if not Path(root).is_dir():
@@ -183,12 +187,9 @@ def main(argv: list[str] | None = None) -> int:
     except (Usage, F.ToolError) as exc:
         print(f"prove: error: {exc}", file=sys.stderr)
         return 2
-    except Exception as exc:
-        from derivation.cli import EXIT_STRICT, StrictRefusal
-        if not isinstance(exc, StrictRefusal):
-            raise
+    except Strict as exc:
         print(f"prove: error: {exc}; nothing run", file=sys.stderr)
-        return EXIT_STRICT
+        return 3
     except KeyboardInterrupt:
         print("prove: interrupted", file=sys.stderr)
         return 130

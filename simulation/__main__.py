@@ -24,7 +24,7 @@ from derivation.cli import EXIT_OK, UsageError, announce, check_out, default_out
 from derivation.params import DEFAULT_PARAMS, SAMPLES_MAX
 from derivation.plant import NO_VALVE_RANGE
 from derivation.publish import publishing
-from derivation.report import default_line, defaults_json
+from derivation.report import defaults_block, defaults_json
 
 from .continuous import run_continuous
 from .figures import section5_figures
@@ -184,9 +184,7 @@ def markdown(summary: dict) -> str:
                           "paper's term (eps_w is needed only with robust = \"sampled\"; set it to compare the two)."]
     if summary["non_finite"]:
         lines += ["", "Not finite, null in summary.json: " + "; ".join(summary["non_finite"]) + "."]
-    if summary["defaults_used"]:     # the keys the file leaves out, each with the value this run used
-        lines += ["", "Defaults used (keys the params file leaves out):", ""]
-        lines += [f"- {default_line(d)}" for d in summary["defaults_used"]]
+    lines += defaults_block(summary["defaults_used"])     # the keys the file leaves out, with the values used
     return "\n".join(lines) + "\n"
 
 

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from derivation import cli
-from derivation.report import default_lines, defaults_json
+from derivation.report import defaults_block, defaults_json
 from derivation.params import DEFAULT_PARAMS, SAMPLES_MAX, SCENARIOS_MAX
 from derivation.plant import contraction_range, valve_range, valve_range_declared
 
@@ -228,8 +228,8 @@ def _run(args, params, blob, out: Path, n: int, batch: int, regs: list, robs: li
                    "contraction_range": list(eps), "bound": BOUND_NOTE, "definitions": DEFINITIONS, "rows": rows,
                    "figures": list(figs), "horizon": params.campaign.horizon, "batch": batch,
                    "peak_rss_mib": _peak_rss(client), "defaults_used": defaults_json(params)}
-        if params.defaults:
-            md += "\nDefaults used (keys the params file leaves out):\n\n" + "".join(f"- {t}\n" for t in default_lines(params))
+        if summary["defaults_used"]:
+            md += "\n".join(defaults_block(summary["defaults_used"])) + "\n"
         for fname, data in figs.items():
             (folder / fname).write_bytes(data)
         (folder / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
